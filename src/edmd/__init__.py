@@ -1,0 +1,27 @@
+"""edmd: event-driven molecular dynamics of hard disks (2D) and hard spheres (3D).
+
+Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
+"""
+
+from . import restitution
+from .errors import (CheckpointError, EdmdError, InelasticCollapseError, InvalidParameterError,
+                     InvalidStateError, SimulationError)
+from .restitution import TC, Constant, Viscoelastic
+from .state import State
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "State", "Simulation", "restitution", "Constant", "TC", "Viscoelastic",
+    "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
+    "SimulationError", "InelasticCollapseError", "__version__",
+]
+
+
+def __getattr__(name):
+    # Simulation pulls in the compiled engine; import it on first use so `import edmd` stays light.
+    if name == "Simulation":
+        from .simulation import Simulation
+
+        return Simulation
+    raise AttributeError(f"module 'edmd' has no attribute {name!r}")

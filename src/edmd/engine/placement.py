@@ -1,0 +1,180 @@
+"""Compiled helpers for building and checking states: overlap search and random sequential
+addition (RSA), both O(N) on a cell grid of side >= the largest diameter.
+
+Positions are in [0, L) per axis; contact distance of i and j is (d_i + d_j) / 2.
+"""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _grid(box, cell_min):
+    dim = box.shape[0]
+    ncell = np.empty(dim, np.int64)
+    for k in range(dim):
+        ncell[k] = max(1, int(np.floor(box[k] / cell_min)))
+    return ncell
+
+
+@njit(cache=True)
+def _cell_index(x, box, ncell):
+    dim = box.shape[0]
+    c = 0
+    stride = 1
+    for k in range(dim):
+        ck = int(np.floor(x[k] / box[k] * ncell[k]))
+        if ck >= ncell[k]:
+            ck = ncell[k] - 1
+        if ck < 0:
+            ck = 0
+        c += ck * stride
+        stride *= ncell[k]
+    return c
+
+
+@njit(cache=True)
+def _pair_gap(r, i, xj, diam_i, diam_j, box):
+    """Squared distance between r[i] and point xj (minimum image) and squared contact distance."""
+    dim = box.shape[0]
+    d2 = 0.0
+    for k in range(dim):
+        dx = r[i, k] - xj[k]
+        dx -= box[k] * np.round(dx / box[k])
+        d2 += dx * dx
+    s = 0.5 * (diam_i + diam_j)
+    return d2, s * s
+
+
+@njit(cache=True)
+def find_overlap(r, diam, box, rel_tol):
+    """First pair (i, j) with |r_i - r_j| < (1 - rel_tol) σ_ij, or (-1, -1) if none.
+
+    Uses a cell grid; each axis must hold >= 3 cells of side >= max(diam) (or the whole box is
+    searched pairwise when it does not, which is only the case for tiny systems).
+    """
+    n, dim = r.shape
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, diam[i])
+    ncell = _grid(box, dmax)
+    small = False
+    for k in range(dim):
+        if ncell[k] < 3:
+            small = True
+    if small:
+        for i in range(n):
+            for j in range(i + 1, n):
+                d2, s2 = _pair_gap(r, i, r[j], diam[i], diam[j], box)
+                if d2 < s2 * (1.0 - rel_tol) ** 2:
+                    return i, j
+        return -1, -1
+    total = 1
+    for k in range(dim):
+        total *= ncell[k]
+    head = -np.ones(total, np.int64)
+    nxt = -np.ones(n, np.int64)
+    for i in range(n):
+        c = _cell_index(r[i], box, ncell)
+        nxt[i] = head[c]
+        head[c] = i
+    noff = 3 ** dim
+    cc = np.empty(dim, np.int64)
+    for i in range(n):
+        # cell coordinates of i
+        for k in range(dim):
+            ck = int(np.floor(r[i, k] / box[k] * ncell[k]))
+            cc[k] = min(max(ck, 0), ncell[k] - 1)
+        for m in range(noff):
+            c = 0
+            stride = 1
+            mm = m
+            for k in range(dim):
+                o = mm % 3 - 1
+                mm //= 3
+                ck = (cc[k] + o) % ncell[k]
+                c += ck * stride
+                stride *= ncell[k]
+            j = head[c]
+            while j >= 0:
+                if j > i:
+                    d2, s2 = _pair_gap(r, i, r[j], diam[i], diam[j], box)
+                    if d2 < s2 * (1.0 - rel_tol) ** 2:
+                        return i, j
+                j = nxt[j]
+    return -1, -1
+
+
+@njit(cache=True)
+def random_sequential_addition(diam, box, seed, max_attempts):
+    """Place particles one by one at uniform random points, rejecting overlaps.
+
+    Returns (positions, number placed). Placement stops early when one particle fails
+    ``max_attempts`` times in a row. Uses Numba's own generator seeded with ``seed``, so the
+    result depends only on the arguments.
+    """
+    np.random.seed(seed)
+    n = diam.shape[0]
+    dim = box.shape[0]
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, diam[i])
+    ncell = _grid(box, dmax)
+    total = 1
+    for k in range(dim):
+        total *= ncell[k]
+    head = -np.ones(total, np.int64)
+    nxt = -np.ones(n, np.int64)
+    r = np.zeros((n, dim))
+    x = np.empty(dim)
+    cc = np.empty(dim, np.int64)
+    noff = 3 ** dim
+    small = False
+    for k in range(dim):
+        if ncell[k] < 3:
+            small = True
+    for i in range(n):
+        placed = False
+        for attempt in range(max_attempts):
+            for k in range(dim):
+                x[k] = np.random.random() * box[k]
+            ok = True
+            if small:
+                for j in range(i):
+                    d2, s2 = _pair_gap(r, j, x, diam[j], diam[i], box)
+                    if d2 < s2:
+                        ok = False
+                        break
+            else:
+                for k in range(dim):
+                    ck = int(np.floor(x[k] / box[k] * ncell[k]))
+                    cc[k] = min(max(ck, 0), ncell[k] - 1)
+                for m in range(noff):
+                    if not ok:
+                        break
+                    c = 0
+                    stride = 1
+                    mm = m
+                    for k in range(dim):
+                        o = mm % 3 - 1
+                        mm //= 3
+                        c += ((cc[k] + o) % ncell[k]) * stride
+                        stride *= ncell[k]
+                    j = head[c]
+                    while j >= 0:
+                        d2, s2 = _pair_gap(r, j, x, diam[j], diam[i], box)
+                        if d2 < s2:
+                            ok = False
+                            break
+                        j = nxt[j]
+            if ok:
+                for k in range(dim):
+                    r[i, k] = x[k]
+                c = _cell_index(x, box, ncell)
+                nxt[i] = head[c]
+                head[c] = i
+                placed = True
+                break
+        if not placed:
+            return r, i
+    return r, n

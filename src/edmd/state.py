@@ -1,0 +1,374 @@
+"""The State: positions, velocities, box, diameters and masses of N hard disks or spheres.
+
+Conventions: k_B = 1; periodic box [0, L_1) x ... x [0, L_d); contact distance of particles i and
+j is σ_ij = (σ_i + σ_j)/2; kinetic temperature T = Σ m (v − V_cm)² / (d N); packing fraction
+η = Σ v_i / V with v_i = π σ_i²/4 (2D) or π σ_i³/6 (3D).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import InvalidStateError
+
+#: Largest packing fraction State.random reaches, per dimension.
+MAX_PACKING = {2: 0.70, 3: 0.50}
+#: Above these packing fractions random sequential addition is slow or jams: use a lattice.
+RSA_LIMIT = {2: 0.40, 3: 0.25}
+#: A pair closer than (1 - OVERLAP_TOL) σ_ij is an overlap.
+OVERLAP_TOL = 1e-10
+
+
+def particle_volumes(diameters: np.ndarray, dim: int) -> np.ndarray:
+    """Area (2D) or volume (3D) of each particle."""
+    if dim == 2:
+        return math.pi * diameters**2 / 4.0
+    return math.pi * diameters**3 / 6.0
+
+
+def _as_float_array(x, name) -> np.ndarray:
+    try:
+        a = np.array(x, dtype=np.float64, copy=True)
+    except (TypeError, ValueError):
+        raise InvalidStateError(f"{name} must be numeric, got {type(x).__name__}") from None
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise InvalidStateError(
+            f"{name} contains NaN or inf (first at index {tuple(int(b) for b in bad)}); "
+            "every value must be finite"
+        )
+    return a
+
+
+def _per_particle(x, n, name) -> np.ndarray:
+    a = _as_float_array(x, name)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise InvalidStateError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")
+    if np.any(a <= 0):
+        i = int(np.argmax(a <= 0))
+        raise InvalidStateError(f"{name} must be positive; {name}[{i}] = {a[i]}")
+    return a
+
+
+def wrap(positions: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Positions wrapped into [0, L) per axis (a new array)."""
+    p = positions - box * np.floor(positions / box)
+    # x - L*floor(x/L) can round to exactly L for tiny negative x
+    p[p >= box] -= np.broadcast_to(box, p.shape)[p >= box]
+    p[p < 0] = 0.0
+    return p
+
+
+class State:
+    """N hard particles in a periodic box. All arrays are float64 copies.
+
+    Parameters
+    ----------
+    positions : (N, d) array, any real values (wrapped into [0, L) per axis)
+    velocities : (N, d) array
+    box : (d,) array or scalar, the box lengths (a scalar means a cubic box; needs ``dim``)
+    diameters, masses : scalar or (N,) array, positive
+    images : optional (N, d) int array of periodic image counts (for unwrapped positions)
+    check_overlaps : if True (default), raise on any pair closer than its contact distance
+    """
+
+    def __init__(self, positions, velocities, box, diameters=1.0, masses=1.0, images=None,
+                 check_overlaps: bool = True):
+        r = _as_float_array(positions, "positions")
+        if r.ndim != 2 or r.shape[1] not in (2, 3):
+            raise InvalidStateError(
+                f"positions must have shape (N, 2) or (N, 3), got {r.shape}"
+            )
+        n, dim = r.shape
+        if n == 0:
+            raise InvalidStateError("a state needs at least one particle (n >= 1)")
+        v = _as_float_array(velocities, "velocities")
+        if v.shape != r.shape:
+            raise InvalidStateError(
+                f"velocities have shape {v.shape} but positions have {r.shape}; they must agree"
+            )
+        b = _as_float_array(box, "box")
+        if b.ndim == 0:
+            b = np.full(dim, float(b))
+        if b.shape != (dim,):
+            raise InvalidStateError(f"box must be a scalar or have {dim} lengths, got shape {b.shape}")
+        if np.any(b <= 0):
+            raise InvalidStateError(f"box lengths must be positive, got {b.tolist()}")
+        d = _per_particle(diameters, n, "diameters")
+        m = _per_particle(masses, n, "masses")
+        # The cell grid needs >= 3 cells of side >= the largest contact distance per axis.
+        need = 3.0 * d.max()
+        if np.any(b < need):
+            raise InvalidStateError(
+                f"box {b.tolist()} is too small for particles of diameter up to {d.max()}: "
+                f"every box length must be at least 3 x the largest diameter ({need}); "
+                "use a larger box or fewer/smaller particles"
+            )
+        if particle_volumes(d, dim).sum() >= np.prod(b):
+            raise InvalidStateError(
+                f"the particles' total volume exceeds the box volume (packing fraction "
+                f"{particle_volumes(d, dim).sum() / np.prod(b):.3f} >= 1): use a larger box"
+            )
+        if images is None:
+            img = np.zeros((n, dim), np.int64)
+        else:
+            img = np.array(images, dtype=np.int64, copy=True)
+            if img.shape != (n, dim):
+                raise InvalidStateError(f"images must have shape {(n, dim)}, got {img.shape}")
+        shift = np.floor(r / b).astype(np.int64)
+        img += shift
+        self.positions = wrap(r, b)
+        self.velocities = v
+        self.box = b
+        self.diameters = d
+        self.masses = m
+        self.images = img
+        if check_overlaps:
+            self._check_overlaps()
+
+    # ------------------------------------------------------------------ checks
+    def _check_overlaps(self):
+        from .engine.placement import find_overlap
+
+        i, j = find_overlap(self.positions, self.diameters, self.box, OVERLAP_TOL)
+        if i >= 0:
+            dr = self.positions[i] - self.positions[j]
+            dr -= self.box * np.round(dr / self.box)
+            dist = float(np.sqrt(dr @ dr))
+            sigma = 0.5 * (self.diameters[i] + self.diameters[j])
+            raise InvalidStateError(
+                f"particles {i} and {j} overlap: distance {dist:.6g} < contact distance "
+                f"{sigma:.6g}; move them apart or use State.random to place particles"
+            )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n(self) -> int:
+        """Number of particles N."""
+        return self.positions.shape[0]
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d (2 or 3)."""
+        return self.positions.shape[1]
+
+    @property
+    def volume(self) -> float:
+        """Box area (2D) or volume (3D)."""
+        return float(np.prod(self.box))
+
+    @property
+    def number_density(self) -> float:
+        """n = N / V."""
+        return self.n / self.volume
+
+    @property
+    def packing_fraction(self) -> float:
+        """η = Σ particle volumes / V."""
+        return float(particle_volumes(self.diameters, self.dim).sum() / self.volume)
+
+    @property
+    def momentum(self) -> np.ndarray:
+        """Total momentum Σ m v."""
+        return (self.masses[:, None] * self.velocities).sum(axis=0)
+
+    @property
+    def kinetic_energy(self) -> float:
+        """Σ m v² / 2 (lab frame)."""
+        return float(0.5 * np.sum(self.masses[:, None] * self.velocities**2))
+
+    @property
+    def temperature(self) -> float:
+        """Kinetic temperature T = Σ m (v − V_cm)² / (d N), k_B = 1."""
+        vcm = self.momentum / self.masses.sum()
+        dv = self.velocities - vcm
+        return float(np.sum(self.masses[:, None] * dv**2) / (self.dim * self.n))
+
+    @property
+    def unwrapped_positions(self) -> np.ndarray:
+        """Positions plus image counts times box lengths (for displacements)."""
+        return self.positions + self.images * self.box
+
+    def copy(self) -> "State":
+        return State(self.positions, self.velocities, self.box, self.diameters, self.masses,
+                     self.images, check_overlaps=False)
+
+    def __repr__(self):
+        return (f"State(n={self.n}, dim={self.dim}, box={self.box.tolist()}, "
+                f"packing_fraction={self.packing_fraction:.4g}, temperature={self.temperature:.4g})")
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def random(cls, n: int, dim: int = 2, *, packing_fraction: float | None = None,
+               box=None, temperature: float = 1.0, diameters=1.0, masses=1.0, seed=None,
+               velocity_distribution: str = "maxwell", method: str = "auto",
+               melt: float | None = None) -> "State":
+        """N non-overlapping particles at random positions with random velocities.
+
+        Give exactly one of ``packing_fraction`` (the box is cubic/square) or ``box``.
+        Positions come from random sequential addition (``method="rsa"``) at low packing
+        fractions and from a randomly perturbed lattice with random vacancies (``"lattice"``)
+        above η = 0.40 (2D) / 0.25 (3D); a lattice start is then melted by ``melt``
+        collisions per particle of elastic dynamics (default 10 for lattice starts, 0 for RSA).
+        The largest reachable packing fraction is 0.70 (2D) and 0.50 (3D).
+
+        Velocities: ``"maxwell"`` (Gaussian components), ``"uniform"`` (components uniform in a
+        symmetric interval) or ``"equal_speed"`` (all speeds equal, random directions; a
+        far-from-equilibrium start with Sonine coefficient a2 = −2/(d+2)). The centre-of-mass
+        velocity is removed and the velocities scaled so that T = Σ m v²/(d N) equals
+        ``temperature`` exactly. The same ``seed`` gives the same state.
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
+            raise InvalidStateError(f"n must be a positive integer, got {n!r}")
+        n = int(n)
+        if dim not in (2, 3):
+            raise InvalidStateError(f"dim must be 2 or 3, got {dim!r}")
+        if not (isinstance(temperature, (int, float)) and math.isfinite(temperature) and temperature > 0):
+            raise InvalidStateError(f"temperature must be a positive finite number, got {temperature!r}")
+        d = _per_particle(diameters, n, "diameters")
+        m = _per_particle(masses, n, "masses")
+        vol_particles = particle_volumes(d, dim).sum()
+        if (packing_fraction is None) == (box is None):
+            raise InvalidStateError(
+                "give exactly one of packing_fraction= (a square/cubic box is made) or box="
+            )
+        if packing_fraction is not None:
+            eta = float(packing_fraction)
+            if not (eta > 0 and math.isfinite(eta)):
+                raise InvalidStateError(f"packing_fraction must be > 0, got {packing_fraction!r}")
+            b = np.full(dim, (vol_particles / eta) ** (1.0 / dim))
+        else:
+            b = _as_float_array(box, "box")
+            if b.ndim == 0:
+                b = np.full(dim, float(b))
+            if b.shape != (dim,) or np.any(b <= 0):
+                raise InvalidStateError(f"box must be {dim} positive lengths, got {np.asarray(box).tolist()}")
+            eta = vol_particles / np.prod(b)
+        if eta > MAX_PACKING[dim] + 1e-12:
+            raise InvalidStateError(
+                f"packing fraction {eta:.4f} is beyond what State.random reaches in {dim}D "
+                f"(maximum {MAX_PACKING[dim]}); use a lower packing fraction or a larger box"
+            )
+        if np.any(b < 3.0 * d.max()):
+            raise InvalidStateError(
+                f"box {b.tolist()} is too small: every length must be at least 3 x the largest "
+                f"diameter ({3.0 * d.max()}); use more particles or a lower packing fraction"
+            )
+        ss = np.random.SeedSequence(seed)
+        pos_seq, vel_seq = ss.spawn(2)
+        rng_pos = np.random.default_rng(pos_seq)
+        if method == "auto":
+            method = "rsa" if eta <= RSA_LIMIT[dim] else "lattice"
+        if method == "rsa":
+            r = _place_rsa(d, b, rng_pos)
+            if r is None:
+                raise InvalidStateError(
+                    f"random sequential addition could not place {n} particles at packing fraction "
+                    f"{eta:.3f}; use method='lattice'"
+                )
+        elif method == "lattice":
+            r = _place_lattice(d, b, rng_pos, dim)
+        else:
+            raise InvalidStateError(f"method must be 'auto', 'rsa' or 'lattice', got {method!r}")
+        rng_vel = np.random.default_rng(vel_seq)
+        v = _draw_velocities(rng_vel, n, dim, m, temperature, velocity_distribution)
+        state = cls(r, v, b, d, m, check_overlaps=True)
+        if melt is None:
+            melt = 10.0 if method == "lattice" else 0.0
+        if melt > 0:
+            from .simulation import Simulation
+
+            sim = Simulation(state, restitution=1.0)
+            sim.run(collisions=int(math.ceil(melt * n / 2)))
+            melted = sim.state
+            # the melt randomises positions only; velocities are drawn afresh
+            state = cls(melted.positions, v, b, d, m, check_overlaps=False)
+        return state
+
+
+def _place_rsa(d, box, rng):
+    from .engine.placement import random_sequential_addition
+
+    order = np.argsort(-d, kind="stable")  # big particles first: they are the hard ones
+    seed = int(rng.integers(0, 2**31 - 1))
+    r_sorted, placed = random_sequential_addition(d[order], box, seed, 100_000)
+    if placed < d.shape[0]:
+        return None
+    r = np.empty_like(r_sorted)
+    r[order] = r_sorted
+    return r
+
+
+def _lattice_counts(n, box, dim):
+    """Unit-cell counts of a centred-rectangular (2D, 2 sites) or FCC (3D, 4 sites) lattice
+    with at least n sites that maximise the nearest-neighbour distance."""
+    best = None
+    if dim == 2:
+        for ny in range(1, 4 * int(math.sqrt(n)) + 4):
+            nx = math.ceil(n / (2 * ny))
+            ax, ay = box[0] / nx, box[1] / ny
+            nn = min(ax, ay, math.hypot(ax, ay) / 2)
+            if best is None or nn > best[0]:
+                best = (nn, (nx, ny))
+    else:
+        lim = 3 * int(round(n ** (1 / 3))) + 3
+        for nx in range(1, lim):
+            for ny in range(1, lim):
+                nz = math.ceil(n / (4 * nx * ny))
+                ax, ay, az = box[0] / nx, box[1] / ny, box[2] / nz
+                nn = min(ax, ay, az, math.hypot(ax, ay) / 2, math.hypot(ay, az) / 2,
+                         math.hypot(ax, az) / 2)
+                if best is None or nn > best[0]:
+                    best = (nn, (nx, ny, nz))
+    return best
+
+
+def _place_lattice(d, box, rng, dim):
+    n = d.shape[0]
+    nn, counts = _lattice_counts(n, box, dim)
+    dmax = d.max()
+    if nn < dmax:
+        raise InvalidStateError(
+            f"no lattice of {n} particles of diameter {dmax} fits the box {box.tolist()}; "
+            "use a larger box or a lower packing fraction"
+        )
+    basis = (np.array([[0, 0], [0.5, 0.5]]) if dim == 2 else
+             np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]))
+    grids = np.meshgrid(*[np.arange(c) for c in counts], indexing="ij")
+    cells = np.stack([g.ravel() for g in grids], axis=1)
+    sites = (cells[:, None, :] + basis[None, :, :]).reshape(-1, dim)
+    sites = (sites + 0.25) * (box / np.array(counts))
+    chosen = rng.permutation(sites.shape[0])[:n]
+    r = sites[chosen]
+    # Each particle moves at most (nn - dmax)/2 (a cube inscribed in that ball): no overlap.
+    half = 0.999 * (nn - dmax) / (2.0 * math.sqrt(dim))
+    r = r + rng.uniform(-half, half, size=r.shape)
+    return r
+
+
+def _draw_velocities(rng, n, dim, m, temperature, kind):
+    if kind == "maxwell":
+        v = rng.standard_normal((n, dim)) / np.sqrt(m)[:, None]
+    elif kind == "uniform":
+        v = rng.uniform(-1.0, 1.0, (n, dim))
+    elif kind == "equal_speed":
+        u = rng.standard_normal((n, dim))
+        v = u / np.linalg.norm(u, axis=1)[:, None]
+        if n % 2 == 0 and np.all(m == m[0]):
+            # opposite pairs: zero momentum with every speed exactly equal
+            v[n // 2:] = -v[: n // 2]
+            v = v[rng.permutation(n)]
+    else:
+        raise InvalidStateError(
+            f"velocity_distribution must be 'maxwell', 'uniform' or 'equal_speed', got {kind!r}"
+        )
+    if n > 1:
+        v -= (m[:, None] * v).sum(axis=0) / m.sum()
+    ke2 = np.sum(m[:, None] * v**2)
+    if ke2 > 0:
+        v *= math.sqrt(temperature * dim * n / ke2)
+    return v
