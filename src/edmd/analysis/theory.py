@@ -1,0 +1,542 @@
+"""Closed-form kinetic theory of hard disks (d = 2) and hard spheres (d = 3).
+
+Plain functions, NumPy-friendly: every argument may be a scalar or an array (broadcast in
+the usual way); a scalar in gives a ``float`` out, an array in gives an array out. Table-backed
+functions (reference values that have no closed form) accept only the tabulated arguments.
+
+Units and conventions (see ``VALIDATION.md`` of the project):
+
+* k_B = 1; lengths in units of the diameter σ unless a ``diameter`` is passed; mass m;
+  times in σ √(m/T) when σ = m = T = 1.
+* Kinetic (granular) temperature T = Σ m (v − V_cm)² / (d N).
+* Number density n = N / V; packing fraction η = n π σ²/4 (2D), η = n π σ³/6 (3D).
+* Collisions per particle c = 2 C / N (each collision counts for both partners).
+* Collision frequency ω per particle = 2 C / (N t).
+
+Bad input (dimension not 2 or 3, η outside (0, 1), non-positive temperature, mass or
+diameter, restitution outside [0, 1], an untabulated argument to a table) raises
+:class:`edmd.errors.InvalidParameterError`, a subclass of :class:`ValueError`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.special import gammaln
+
+from ..errors import InvalidParameterError
+
+__all__ = [
+    "packing_fraction", "number_density",
+    "contact_value", "compressibility_factor", "compressibility_factor_from_contact",
+    "reference_Z",
+    "enskog_collision_frequency", "mean_free_time", "mean_free_path", "z_from_collision_rate",
+    "structure_factor_zero",
+    "haff_cooling_rate_per_collision", "haff_temperature_collisions", "haff_t0",
+    "haff_temperature",
+    "sonine_a2_van_noije_ernst", "sonine_a2_dsmc", "cooling_rate_dsmc", "sonine_a2_finite_n",
+    "a2_relaxation_rate",
+    "critical_length_2d", "critical_length_dilute",
+    "maxwell_boltzmann_speed_pdf", "maxwell_boltzmann_v2_pdf", "temperature_standard_error",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# Reference tables (VALIDATION.md). Keys are the tabulated arguments; values are quoted as given.
+# ---------------------------------------------------------------------------------------------
+
+#: Accurate hard-disk equation of state, Z = PV/(NT) (Luding, Phys. Rev. E 63, 042201 (2001);
+#: Liu, arXiv:2010.10624; virial series of Clisby & McCoy (2006)), as tabulated in VALIDATION.md.
+_Z_ACCURATE_2D = {0.1: 1.236, 0.2: 1.570, 0.3: 2.063, 0.4: 2.829, 0.5: 4.105, 0.6: 6.45}
+
+#: Carnahan–Starling Z for hard spheres, as tabulated in VALIDATION.md.
+_Z_CS_3D = {0.1: 1.5213, 0.2: 2.4062, 0.3: 3.9738, 0.4: 6.9259, 0.45: 9.3847}
+
+#: Sonine coefficient a2 in the homogeneous cooling state from homogeneous DSMC
+#: (Boltzmann level, computed for this project; ±0.003 plus statistics).
+_A2_DSMC = {
+    2: {0.95: -0.0206, 0.9: -0.0309, 0.8: -0.0295, 0.7: -0.0087, 0.6: +0.0241, 0.5: +0.0626},
+    3: {0.95: -0.0104, 0.9: -0.0165, 0.8: -0.0159, 0.7: -0.0035, 0.6: +0.0174, 0.5: +0.0424},
+}
+
+#: Cooling rate per collision, −d ln T / dc, from homogeneous DSMC (Boltzmann level).
+_COOLING_DSMC = {
+    2: {0.95: 0.04856, 0.9: 0.09447, 0.8: 0.17965, 0.7: 0.2562},
+    3: {0.95: 0.03245, 0.9: 0.06320, 0.8: 0.11989, 0.7: 0.17054},
+}
+
+#: Critical box side L_c/σ for the shear-mode instability of the HCS in 2D (linear
+#: Navier–Stokes with Enskog transport coefficients, Garzó, Phys. Rev. E 72, 021106 (2005)).
+#: Keys (η, ε).
+_LC_2D = {
+    (0.05, 0.95): 175.0, (0.05, 0.9): 126.0, (0.05, 0.8): 92.0, (0.05, 0.7): 78.0,
+    (0.1, 0.95): 86.0, (0.1, 0.9): 61.0, (0.1, 0.8): 45.0, (0.1, 0.7): 38.0,
+    (0.2, 0.95): 42.0, (0.2, 0.9): 30.0, (0.2, 0.8): 22.0, (0.2, 0.7): 18.0,
+    (0.3, 0.95): 29.0, (0.3, 0.9): 20.5, (0.3, 0.8): 14.5, (0.3, 0.7): 12.0,
+}
+
+# Tabulated arguments are matched to this absolute tolerance (so 0.1 + 0.2 finds 0.3).
+_KEY_TOL = 1e-9
+
+
+# ---------------------------------------------------------------------------------------------
+# Input checks and helpers
+# ---------------------------------------------------------------------------------------------
+
+def _dim(dim) -> int:
+    if isinstance(dim, (bool, np.bool_)) or dim not in (2, 3):
+        raise InvalidParameterError(
+            f"dimension must be 2 (hard disks) or 3 (hard spheres), got {dim!r}")
+    return int(dim)
+
+
+def _arr(x, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number or an array of numbers, "
+                                    f"got {x!r}") from None
+    if np.isnan(a).any():
+        raise InvalidParameterError(f"{name} must not be NaN")
+    return a
+
+
+def _eta(eta) -> np.ndarray:
+    a = _arr(eta, "packing fraction eta")
+    if not ((a > 0.0) & (a < 1.0)).all():
+        raise InvalidParameterError(
+            f"packing fraction eta must lie strictly between 0 and 1, got {eta!r}")
+    return a
+
+
+def _positive(x, name: str) -> np.ndarray:
+    a = _arr(x, name)
+    if not (a > 0.0).all():
+        raise InvalidParameterError(f"{name} must be positive, got {x!r}")
+    return a
+
+
+def _eps(eps) -> np.ndarray:
+    a = _arr(eps, "coefficient of restitution eps")
+    if not ((a >= 0.0) & (a <= 1.0)).all():
+        raise InvalidParameterError(
+            f"coefficient of restitution eps must lie in [0, 1] (1 = elastic), got {eps!r}")
+    return a
+
+
+def _out(a):
+    """Return a Python float for 0-d results, the array otherwise."""
+    a = np.asarray(a, dtype=float)
+    return float(a) if a.ndim == 0 else a
+
+
+def _lookup(table: dict, x, what: str):
+    """Element-wise lookup of tabulated arguments (matched to _KEY_TOL)."""
+    keys = np.array(sorted(table), dtype=float)
+    xa = _arr(x, what)
+    flat = xa.ravel()
+    out = np.empty_like(flat)
+    for i, v in enumerate(flat):
+        j = np.flatnonzero(np.abs(keys - v) <= _KEY_TOL)
+        if j.size == 0:
+            raise InvalidParameterError(
+                f"{what} = {v!r} is not tabulated; available values: "
+                f"{', '.join(f'{k:g}' for k in keys)}")
+        out[i] = table[float(keys[j[0]])]
+    return _out(out.reshape(xa.shape))
+
+
+def _unit_sphere_factor(dim: int) -> float:
+    """2^(d−1): Z − 1 = 2^(d−1) η g(σ)."""
+    return 2.0 ** (dim - 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Density
+# ---------------------------------------------------------------------------------------------
+
+def packing_fraction(number_density, diameter, dim):
+    """Packing fraction η from number density n = N/V.
+
+    η = n π σ²/4 (2D),  η = n π σ³/6 (3D).  Dimensionless; n in 1/length^d, σ in length.
+    Raises if the result is not in (0, 1).  Source: VALIDATION.md (units section).
+    """
+    d = _dim(dim)
+    n = _positive(number_density, "number density")
+    s = _positive(diameter, "diameter")
+    eta = n * math.pi * s**2 / 4.0 if d == 2 else n * math.pi * s**3 / 6.0
+    if not (eta < 1.0).all():
+        raise InvalidParameterError(
+            f"number density {number_density!r} with diameter {diameter!r} gives a packing "
+            f"fraction >= 1 in {d}D; particles cannot fit")
+    return _out(eta)
+
+
+def number_density(packing_fraction, diameter, dim):
+    """Number density n = N/V from packing fraction η (inverse of :func:`packing_fraction`).
+
+    n = 4η/(π σ²) (2D),  n = 6η/(π σ³) (3D).  Source: VALIDATION.md (units section).
+    """
+    d = _dim(dim)
+    eta = _eta(packing_fraction)
+    s = _positive(diameter, "diameter")
+    n = 4.0 * eta / (math.pi * s**2) if d == 2 else 6.0 * eta / (math.pi * s**3)
+    return _out(n)
+
+
+# ---------------------------------------------------------------------------------------------
+# Equilibrium hard-particle fluid
+# ---------------------------------------------------------------------------------------------
+
+def contact_value(eta, dim):
+    """Pair correlation at contact g(σ) of the hard-particle fluid.
+
+    2D, Henderson (Mol. Phys. 30, 971 (1975), Eq. 5):  g(σ) = (1 − 7η/16)/(1 − η)².
+    3D, Carnahan–Starling:                              g(σ) = (1 − η/2)/(1 − η)³.
+    Dimensionless.  Henderson is high by +0.5% at η = 0.5, +1.2% at η = 0.6 (VALIDATION.md §2).
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    g = (1.0 - 7.0 * e / 16.0) / (1.0 - e) ** 2 if d == 2 else (1.0 - e / 2.0) / (1.0 - e) ** 3
+    return _out(g)
+
+
+def compressibility_factor(eta, dim):
+    """Compressibility factor Z = PV/(NT) of the hard-particle fluid.
+
+    2D, Henderson (Mol. Phys. 30, 971 (1975)):  Z = (1 + η²/8)/(1 − η)².
+    3D, Carnahan–Starling:                       Z = (1 + η + η² − η³)/(1 − η)³.
+    Dimensionless.  Do not compare hard-disk MD with this above η ≈ 0.65 (liquid–hexatic
+    coexistence at η ≈ 0.700–0.716, Engel et al., Phys. Rev. E 87, 042134 (2013)).
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    if d == 2:
+        z = (1.0 + e**2 / 8.0) / (1.0 - e) ** 2
+    else:
+        z = (1.0 + e + e**2 - e**3) / (1.0 - e) ** 3
+    return _out(z)
+
+
+def compressibility_factor_from_contact(eta, g, dim):
+    """Virial route to the equation of state: Z = 1 + 2^(d−1) η g(σ).
+
+    Z = 1 + 2η g(σ) (2D),  Z = 1 + 4η g(σ) (3D).  Dimensionless; ``g`` is the contact value
+    (measured or from :func:`contact_value`).  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    ga = _positive(g, "contact value g")
+    return _out(1.0 + _unit_sphere_factor(d) * e * ga)
+
+
+def reference_Z(eta, dim):
+    """Tabulated reference compressibility factor Z (the test targets of VALIDATION.md §2).
+
+    2D: the "Z (accurate)" row (Luding, Phys. Rev. E 63, 042201 (2001); Liu, arXiv:2010.10624;
+    Clisby & McCoy (2006)) at η ∈ {0.1, 0.2, 0.3, 0.4, 0.5, 0.6}.
+    3D: the Carnahan–Starling row at η ∈ {0.1, 0.2, 0.3, 0.4, 0.45}.
+    Any other η raises :class:`ValueError` (use :func:`compressibility_factor` instead).
+    """
+    d = _dim(dim)
+    _eta(eta)
+    table = _Z_ACCURATE_2D if d == 2 else _Z_CS_3D
+    return _lookup(table, eta, f"packing fraction eta ({d}D reference Z)")
+
+
+def structure_factor_zero(eta, dim):
+    """Static structure factor at k → 0, S(0) = 1/(∂(nZ)/∂n) = var(N_v)/⟨N_v⟩ (open sub-volume).
+
+    2D (from Henderson's Z): S(0) = (1 − η)³ / (1 + η + 3η²/8 − η³/8).
+    3D (from Carnahan–Starling): S(0) = (1 − η)⁴ / (1 + 4η + 4η² − 4η³ + η⁴).
+    Dimensionless.  In a closed box a sub-volume fraction f gives var/⟨N⟩ → S(0)(1 − f).
+    Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    if d == 2:
+        s0 = (1.0 - e) ** 3 / (1.0 + e + 3.0 * e**2 / 8.0 - e**3 / 8.0)
+    else:
+        s0 = (1.0 - e) ** 4 / (1.0 + 4.0 * e + 4.0 * e**2 - 4.0 * e**3 + e**4)
+    return _out(s0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Collision frequency, mean free path
+# ---------------------------------------------------------------------------------------------
+
+def enskog_collision_frequency(eta, temperature, mass=1.0, diameter=1.0, *, dim):
+    """Enskog collision frequency per particle ω_E (each collision counts for both partners).
+
+    ω_E = 2 n σ g(σ) √(π T/m)   (2D),
+    ω_E = 4 n σ² g(σ) √(π T/m)  (3D),
+    with n = :func:`number_density` (η, σ) and g(σ) = :func:`contact_value`.  Units: 1/time,
+    i.e. √(T/m)/σ.  Measure as ω = 2 C / (N t).  Source: VALIDATION.md §2 (Enskog theory).
+    ``dim`` is keyword-only.
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    s = _positive(diameter, "diameter")
+    n = number_density(e, s, d)
+    g = contact_value(e, d)
+    prefactor = 2.0 * s if d == 2 else 4.0 * s**2
+    return _out(prefactor * n * g * np.sqrt(math.pi * t / m))
+
+
+def mean_free_time(eta, temperature, mass=1.0, diameter=1.0, *, dim):
+    """Mean free time 1/ω_E (time between successive collisions of one particle).
+
+    Units: time, σ √(m/T).  Example: 3D, nσ³ = 0.5 (η = π/12), T = 1 gives 0.1300; DynamO's
+    regression value (Lue 2005, N = 1372) is 0.13031 (1%).  Source: VALIDATION.md §2.
+    ``dim`` is keyword-only.
+    """
+    return _out(1.0 / np.asarray(enskog_collision_frequency(
+        eta, temperature, mass, diameter, dim=dim)))
+
+
+def mean_free_path(eta, diameter, dim):
+    """Enskog mean free path λ.
+
+    λ = 1/(2√2 n σ g(σ))      (2D),
+    λ = 1/(√2 π n σ² g(σ))    (3D).
+    Units: length.  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    e = _eta(eta)
+    s = _positive(diameter, "diameter")
+    n = number_density(e, s, d)
+    g = contact_value(e, d)
+    if d == 2:
+        lam = 1.0 / (2.0 * math.sqrt(2.0) * n * s * g)
+    else:
+        lam = 1.0 / (math.sqrt(2.0) * math.pi * n * s**2 * g)
+    return _out(lam)
+
+
+def z_from_collision_rate(omega, temperature, mass, diameter, dim):
+    """Compressibility factor from the measured collision frequency per particle.
+
+    Z − 1 = (√π σ / (2d)) √(m/T) ω   (exact in elastic equilibrium: virial theorem plus
+    molecular chaos at contact).  ω in 1/time (= 2 C/(N t)); returns Z, dimensionless.
+    With ω = ω_E this equals 1 + 2^(d−1) η g(σ).  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    w = _arr(omega, "collision frequency omega")
+    if not (w >= 0.0).all():
+        raise InvalidParameterError(f"collision frequency omega must be >= 0, got {omega!r}")
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    s = _positive(diameter, "diameter")
+    return _out(1.0 + math.sqrt(math.pi) * s / (2.0 * d) * np.sqrt(m / t) * w)
+
+
+# ---------------------------------------------------------------------------------------------
+# Freely cooling granular gas: Haff's law, Sonine coefficient
+# ---------------------------------------------------------------------------------------------
+
+def haff_cooling_rate_per_collision(eps, dim, a2=0.0, a3=0.0):
+    """Cooling rate per collision per particle, −d ln T / dc (c = 2C/N), in the HCS.
+
+    −d ln T/dc = ((1 − ε²)/d) (1 + 3a2/16 + a3/64) / (1 − a2/16 − a3/64).
+    With a2 = a3 = 0 (Maxwellian, molecular chaos): (1 − ε²)/d, independent of density.
+    Dimensionless.  Source: VALIDATION.md §3 (exact energy bookkeeping + Sonine expansion).
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    b2 = _arr(a2, "Sonine coefficient a2")
+    b3 = _arr(a3, "Sonine coefficient a3")
+    return _out((1.0 - e**2) / d * (1.0 + 3.0 * b2 / 16.0 + b3 / 64.0)
+                / (1.0 - b2 / 16.0 - b3 / 64.0))
+
+
+def haff_temperature_collisions(c, eps, dim, T0=1.0):
+    """Temperature against collisions per particle c = 2C/N in the HCS (Maxwellian).
+
+    T(c) = T0 exp[−(1 − ε²) c / d].  Same units as T0.  Source: VALIDATION.md §3.
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    ca = _arr(c, "collisions per particle c")
+    t0 = _positive(T0, "initial temperature T0")
+    return _out(t0 * np.exp(-(1.0 - e**2) * ca / d))
+
+
+def haff_t0(eps, eta, T0=1.0, mass=1.0, diameter=1.0, *, dim, a2=0.0):
+    """Haff time scale t0 in T(t) = T0/(1 + t/t0)².
+
+    1/t0 = (1 − ε²) ω_E(T0) (1 + 3a2/16) / (2d), ω_E from :func:`enskog_collision_frequency`.
+    Units: time, σ √(m/T0).  Returns ``inf`` for ε = 1.  ``dim`` is keyword-only.
+    Source: VALIDATION.md §3.  Its worked examples (2D η = 0.05: 86.5 at ε = 0.9, 45.6 at 0.8;
+    η = 0.1: 39.7, 20.9; 3D η = 0.1: 17.95 at ε = 0.9) are reproduced with the van Noije–Ernst
+    a2 (:func:`sonine_a2_van_noije_ernst`), not with a2 = 0 nor with the DSMC a2.
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    b2 = _arr(a2, "Sonine coefficient a2")
+    w = np.asarray(enskog_collision_frequency(eta, T0, mass, diameter, dim=d))
+    rate = (1.0 - e**2) * w * (1.0 + 3.0 * b2 / 16.0) / (2.0 * d)
+    with np.errstate(divide="ignore"):
+        return _out(np.where(rate > 0.0, 1.0 / np.where(rate > 0.0, rate, 1.0), np.inf))
+
+
+def haff_temperature(t, T0, t0):
+    """Haff's law T(t) = T0 / (1 + t/t0)².  Same units as T0; t and t0 in the same time units.
+
+    Source: Haff (1983), as stated in VALIDATION.md §3.
+    """
+    ta = _arr(t, "time t")
+    temp0 = _positive(T0, "initial temperature T0")
+    tau = _positive(t0, "Haff time t0")
+    return _out(temp0 / (1.0 + ta / tau) ** 2)
+
+
+def sonine_a2_van_noije_ernst(eps, dim):
+    """First-Sonine estimate of a2 in the HCS (van Noije & Ernst, Granular Matter 1, 57 (1998)).
+
+    a2 = 16 (1 − ε)(1 − 2ε²) / (9 + 24d + (8d − 41) ε + 30 ε² (1 − ε)).
+    Dimensionless, a2 = d/(d+2) ⟨v⁴⟩/⟨v²⟩² − 1.  Underestimates |a2| by 10–25% for ε ≥ 0.8;
+    prefer :func:`sonine_a2_dsmc` as a test target (VALIDATION.md §3).
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    return _out(16.0 * (1.0 - e) * (1.0 - 2.0 * e**2)
+                / (9.0 + 24.0 * d + (8.0 * d - 41.0) * e + 30.0 * e**2 * (1.0 - e)))
+
+
+def sonine_a2_dsmc(eps, dim):
+    """a2 in the HCS from homogeneous DSMC (Boltzmann level; ±0.003 plus statistics).
+
+    Tabulated at ε ∈ {0.95, 0.9, 0.8, 0.7, 0.6, 0.5}; other ε raise ValueError.  Dimensionless.
+    Source: VALIDATION.md §3 (computed for this project).  Applies to a dilute gas in a box
+    L ≤ L_c/2 with N ≥ 1000 (or subtract :func:`sonine_a2_finite_n`).
+    """
+    d = _dim(dim)
+    _eps(eps)
+    return _lookup(_A2_DSMC[d], eps, f"coefficient of restitution eps ({d}D DSMC a2)")
+
+
+def cooling_rate_dsmc(eps, dim):
+    """−d ln T/dc in the HCS from homogeneous DSMC (Boltzmann level).
+
+    Tabulated at ε ∈ {0.95, 0.9, 0.8, 0.7}; other ε raise ValueError.  Dimensionless, per
+    collision per particle (c = 2C/N).  Within 0.6% of (1 − ε²)/d.  Source: VALIDATION.md §3.
+    """
+    d = _dim(dim)
+    _eps(eps)
+    return _lookup(_COOLING_DSMC[d], eps, f"coefficient of restitution eps ({d}D DSMC rate)")
+
+
+def sonine_a2_finite_n(n, dim):
+    """Mean of the a2 estimator in elastic equilibrium for N particles at fixed E, zero momentum.
+
+    ⟨a2⟩ = −2 / (d (N − 1) + 2)   (−1.0e-3 for 1000 disks, −0.017 for 60).  Dimensionless.
+    Subtract this offset before comparing a measured a2 with theory.  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    na = _arr(n, "number of particles N")
+    if not (na >= 2.0).all():
+        raise InvalidParameterError(f"number of particles N must be >= 2, got {n!r}")
+    return _out(-2.0 / (d * (na - 1.0) + 2.0))
+
+
+def a2_relaxation_rate(dim):
+    """Linearised-Boltzmann relaxation rate of a2 per collision per particle (elastic).
+
+    da2/dc = −λ a2 with λ = 4(d − 1)/(d(d + 2)): 1/2 in 2D (e-folding 2 collisions per
+    particle), 8/15 in 3D (1.9).  Dimensionless.  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    return 4.0 * (d - 1) / (d * (d + 2))
+
+
+def critical_length_2d(eta, eps):
+    """Critical box side L_c/σ of the 2D HCS shear-mode instability (table, use factor-2 margins).
+
+    Tabulated for η ∈ {0.05, 0.1, 0.2, 0.3} and ε ∈ {0.95, 0.9, 0.8, 0.7}; other values raise
+    ValueError.  Units: σ.  Linear Navier–Stokes with Enskog transport coefficients (Garzó,
+    Phys. Rev. E 72, 021106 (2005)); instability of Goldhirsch & Zanetti, PRL 70, 1619 (1993).
+    Haff and a2 tests need L ≤ 0.5 L_c; clustering L ≥ 3 L_c.  Source: VALIDATION.md §3.
+    Scalar arguments only.
+    """
+    e = float(_eta(eta))
+    r = float(_eps(eps))
+    for (ke, kr), value in _LC_2D.items():
+        if abs(ke - e) <= _KEY_TOL and abs(kr - r) <= _KEY_TOL:
+            return value
+    raise InvalidParameterError(
+        f"L_c is tabulated only for eta in {{0.05, 0.1, 0.2, 0.3}} and eps in "
+        f"{{0.95, 0.9, 0.8, 0.7}}, got eta={eta!r}, eps={eps!r}")
+
+
+def critical_length_dilute(eta, eps, dim):
+    """Rough dilute-limit guide to the critical box side: L_c ≈ 10 λ / √(1 − ε²).
+
+    λ = :func:`mean_free_path` (σ = 1, so the result is in units of σ).  ``inf`` at ε = 1.
+    A rough guide only (about 7% below the 2D table at η = 0.05); prefer
+    :func:`critical_length_2d`.  Source: VALIDATION.md §3.
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    lam = np.asarray(mean_free_path(eta, 1.0, d))
+    q = np.sqrt(1.0 - e**2)
+    with np.errstate(divide="ignore"):
+        return _out(np.where(q > 0.0, 10.0 * lam / np.where(q > 0.0, q, 1.0), np.inf))
+
+
+# ---------------------------------------------------------------------------------------------
+# Maxwell–Boltzmann
+# ---------------------------------------------------------------------------------------------
+
+def maxwell_boltzmann_speed_pdf(v, temperature, mass, dim):
+    """Probability density of the speed |v| in equilibrium.
+
+    f(v) = 2 v^(d−1) (m/2T)^(d/2) / Γ(d/2) · exp(−m v²/2T), i.e.
+    2D: f(v) = (m v / T) exp(−m v²/2T);
+    3D: f(v) = 4π v² (m/2πT)^(3/2) exp(−m v²/2T).
+    Units: 1/speed; zero for v < 0.  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    va = _arr(v, "speed v")
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    b = m / (2.0 * t)
+    vp = np.where(va > 0.0, va, 0.0)
+    log_norm = math.log(2.0) + 0.5 * d * np.log(b) - gammaln(0.5 * d)
+    f = np.exp(log_norm - b * vp**2) * vp ** (d - 1)
+    return _out(np.where(va >= 0.0, f, 0.0))
+
+
+def maxwell_boltzmann_v2_pdf(s, temperature, mass, dim):
+    """Probability density of s = |v|² in equilibrium: a gamma distribution with shape d/2 and
+    scale 2T/m (m s/T is chi-square with d degrees of freedom).
+
+    f(s) = s^(d/2 − 1) exp(−m s/2T) / (Γ(d/2) (2T/m)^(d/2)), i.e.
+    2D: exponential, f(s) = (m/2T) exp(−m s/2T), mean 2T/m;
+    3D: f(s) = √s (m/2T)^(3/2) (2/√π) exp(−m s/2T), mean 3T/m.
+    Units: 1/speed²; zero for s < 0 (and at s = 0 in 3D).  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    sa = _arr(s, "squared speed s")
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    scale = 2.0 * t / m
+    sp = np.where(sa > 0.0, sa, 0.0)
+    log_norm = -gammaln(0.5 * d) - 0.5 * d * np.log(scale)
+    f = np.exp(log_norm - sp / scale) * sp ** (0.5 * d - 1.0)
+    return _out(np.where(sa >= 0.0, f, 0.0))
+
+
+def temperature_standard_error(T, n, dim):
+    """Standard error of the maximum-likelihood temperature T̂ = Σ m v²/(d N) from one snapshot
+    of N independent Maxwellian velocities: T √(2/(d N)).
+
+    Same units as T.  Example: the study's Figure 1 (1500 disks, T ≈ 0.246) gives 0.0064.
+    Correlated snapshots do not shrink it as 1/√(number of snapshots).  Source: VALIDATION.md §2.
+    """
+    d = _dim(dim)
+    ta = _positive(T, "temperature T")
+    na = _positive(n, "number of particles N")
+    return _out(ta * np.sqrt(2.0 / (d * na)))

@@ -1,0 +1,248 @@
+"""The event loop and the whole-system operations around it (initialise, re-base, rescale).
+
+Engine time ``t`` runs from the last re-basing; true time = ``base + S t`` where S is the
+cumulative velocity rescaling factor (engine velocities are S × true velocities). Scalars live
+in two small arrays so that the loop can be stopped and resumed exactly:
+
+``fs`` float64: [T_NOW] engine time, [BASE] true time at engine time 0, [SCALE] S,
+[TRUE_NOW] true time, [VIRIAL] Σ σ_ij |Δp| (true units), [DISSIPATED] energy lost (true units),
+[ENERGY] kinetic energy in engine units, [MASS] total mass, [DMIN] smallest diameter.
+
+``ist`` int64: [COLLISIONS], [EVENTS], [CROSSINGS], [STALE], [BAD_I], [BAD_J], [RESCALES],
+[REBASES].
+
+Status codes returned by :func:`run_loop`.
+"""
+
+import numpy as np
+from numba import njit
+
+from .cells import build_cells, cell_insert, cell_remove, linear_index
+from .collide import collide
+from .predict import NO_EVENT, predict
+from .queue import heap_build, heap_update
+
+T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(9)
+N_FS = 9
+COLLISIONS, EVENTS, CROSSINGS, STALE, BAD_I, BAD_J, RESCALES, REBASES = range(8)
+N_IST = 8
+
+STOP_COLLISIONS = 0
+STOP_TIME = 1
+STOP_COLLAPSE = 2
+STOP_NO_EVENTS = 3
+
+
+@njit(cache=True)
+def predict_all(t, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                evt, evp, evc, heap, hpos):
+    dim = r.shape[1]
+    dr = np.empty(dim)
+    dv = np.empty(dim)
+    for i in range(r.shape[0]):
+        predict(i, t, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                evt, evp, evc, dr, dv)
+    heap_build(heap, hpos, evt)
+
+
+@njit(cache=True)
+def initialize(r, v, tl, ncoll, cellc, head, nxt, prv, box, ncell, cellw, diam,
+               evt, evp, evc, heap, hpos):
+    """Cells and the first event of every particle, all clocks at engine time 0."""
+    tl[:] = 0.0
+    build_cells(r, cellc, head, nxt, prv, cellw, ncell)
+    predict_all(0.0, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                evt, evp, evc, heap, hpos)
+
+
+@njit(cache=True)
+def rebase(t, r, v, tl, evt, fs, ist):
+    """Move every particle to engine time t and make t the new time origin.
+
+    Keeps clocks small so that positions keep full precision over long runs. Event times shift
+    by the same amount, so the heap order (non-strict) survives and nothing is re-predicted.
+    """
+    n, dim = r.shape
+    for i in range(n):
+        dt = t - tl[i]
+        for k in range(dim):
+            r[i, k] += v[i, k] * dt
+        tl[i] = 0.0
+        evt[i] -= t
+    fs[BASE] = fs[TRUE_NOW]
+    fs[T_NOW] = 0.0
+    ist[REBASES] += 1
+
+
+@njit(cache=True)
+def rescale(target_temperature, mass, v, fs, ist):
+    """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``.
+
+    S is multiplied by the factor, so true velocities (engine / S) and true time are unchanged
+    by the operation itself. All particles must be synchronised (call :func:`rebase` first) and
+    all events re-predicted afterwards.
+    """
+    n, dim = v.shape
+    mtot = fs[MASS]
+    for k in range(dim):
+        p = 0.0
+        for i in range(n):
+            p += mass[i] * v[i, k]
+        vcm = p / mtot
+        for i in range(n):
+            v[i, k] -= vcm
+    e2 = 0.0
+    for i in range(n):
+        for k in range(dim):
+            e2 += mass[i] * v[i, k] * v[i, k]
+    if e2 <= 0.0:
+        return
+    f = np.sqrt(target_temperature * dim * n / e2)
+    for i in range(n):
+        for k in range(dim):
+            v[i, k] *= f
+    fs[SCALE] *= f
+    fs[ENERGY] = 0.5 * e2 * f * f
+    ist[RESCALES] += 1
+
+
+@njit(cache=True)
+def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
+             box, ncell, cellw, diam, mass, kind, params,
+             evt, evp, evc, heap, hpos, fs, ist,
+             stop_collisions, stop_time, rebase_every, rescale_every, rescale_temperature,
+             collapse_collisions, collapse_rel_dt):
+    """Process events until ``ist[COLLISIONS] == stop_collisions`` or true time would pass
+    ``stop_time``; returns a STOP_* code.
+
+    Nothing is done at the stop itself, so a run cut into chunks is bit-identical to one run
+    in a single call. Re-basing (every ``rebase_every`` collisions) and rescaling (every
+    ``rescale_every``) happen at collision counts for the same reason.
+
+    Collapse: a collision of a particle whose previous collision lies less than
+    ``collapse_rel_dt`` × (smallest diameter / rms speed) back in time increments its burst
+    counter (any other resets it); more than ``collapse_collisions`` in a row stops the run.
+    """
+    n, dim = r.shape
+    dr = np.empty(dim)
+    dv = np.empty(dim)
+    out = np.zeros(2)
+    while True:
+        if ist[COLLISIONS] >= stop_collisions:
+            return STOP_COLLISIONS
+        i = heap[0]
+        te = evt[i]
+        base = fs[BASE]
+        scale = fs[SCALE]
+        if te == np.inf or base + scale * te > stop_time:
+            if stop_time == np.inf:
+                return STOP_NO_EVENTS
+            fs[T_NOW] = (stop_time - base) / scale
+            fs[TRUE_NOW] = stop_time
+            return STOP_TIME
+        ist[EVENTS] += 1
+        fs[T_NOW] = te
+        p = evp[i]
+        if p >= 0:
+            if evc[i] != ncoll[p]:
+                # the partner collided since this was predicted
+                ist[STALE] += 1
+                dt = te - tl[i]
+                for k in range(dim):
+                    r[i, k] += v[i, k] * dt
+                tl[i] = te
+                predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                        evt, evp, evc, dr, dv)
+                heap_update(i, heap, hpos, evt)
+                continue
+            dti = te - tl[i]
+            dtp = te - tl[p]
+            for k in range(dim):
+                r[i, k] += v[i, k] * dti
+                r[p, k] += v[p, k] * dtp
+            tl[i] = te
+            tl[p] = te
+            now_true = base + scale * te
+            inv_scale = 1.0 / scale
+            since_i = now_true - tlast[i]
+            since_p = now_true - tlast[p]
+            if collide(i, p, r, v, box, diam, mass, kind, params, inv_scale, since_i, since_p, out):
+                ist[COLLISIONS] += 1
+                ncoll[i] += 1
+                ncoll[p] += 1
+                fs[TRUE_NOW] = now_true
+                fs[VIRIAL] += out[0]
+                fs[DISSIPATED] += out[1]
+                fs[ENERGY] -= out[1] * scale * scale
+                tlast[i] = now_true
+                tlast[p] = now_true
+                if collapse_collisions > 0:
+                    # time scale in true units: smallest diameter over the rms speed
+                    vrms = np.sqrt(2.0 * max(fs[ENERGY], 0.0) / fs[MASS]) * inv_scale
+                    tiny = collapse_rel_dt * fs[DMIN] / max(vrms, 1e-300)
+                    if since_i < tiny:
+                        burst[i] += 1
+                    else:
+                        burst[i] = 0
+                    if since_p < tiny:
+                        burst[p] += 1
+                    else:
+                        burst[p] = 0
+                    if burst[i] > collapse_collisions or burst[p] > collapse_collisions:
+                        ist[BAD_I] = i
+                        ist[BAD_J] = p
+                        predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
+                                diam, evt, evp, evc, dr, dv)
+                        heap_update(i, heap, hpos, evt)
+                        predict(p, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
+                                diam, evt, evp, evc, dr, dv)
+                        heap_update(p, heap, hpos, evt)
+                        return STOP_COLLAPSE
+                nc = ist[COLLISIONS]
+                if rescale_every > 0 and nc % rescale_every == 0:
+                    rebase(te, r, v, tl, evt, fs, ist)
+                    rescale(rescale_temperature, mass, v, fs, ist)
+                    predict_all(0.0, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
+                                diam, evt, evp, evc, heap, hpos)
+                    continue
+                if rebase_every > 0 and nc % rebase_every == 0:
+                    rebase(te, r, v, tl, evt, fs, ist)
+                    te = 0.0
+            else:
+                ist[STALE] += 1
+            predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                    evt, evp, evc, dr, dv)
+            heap_update(i, heap, hpos, evt)
+            predict(p, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                    evt, evp, evc, dr, dv)
+            heap_update(p, heap, hpos, evt)
+        elif p == NO_EVENT:
+            # cannot happen with te finite; keep the heap consistent anyway
+            evt[i] = np.inf
+            heap_update(i, heap, hpos, evt)
+        else:
+            w = -1 - p
+            k = w // 2
+            dt = te - tl[i]
+            for a in range(dim):
+                r[i, a] += v[i, a] * dt
+            tl[i] = te
+            cell_remove(i, linear_index(cellc, i, ncell), head, nxt, prv)
+            if w % 2 == 1:
+                c = cellc[i, k] + 1
+                if c == ncell[k]:
+                    c = 0
+                    r[i, k] -= box[k]
+                    images[i, k] += 1
+            else:
+                c = cellc[i, k] - 1
+                if c < 0:
+                    c = ncell[k] - 1
+                    r[i, k] += box[k]
+                    images[i, k] -= 1
+            cellc[i, k] = c
+            cell_insert(i, linear_index(cellc, i, ncell), head, nxt, prv)
+            ist[CROSSINGS] += 1
+            predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
+                    evt, evp, evc, dr, dv)
+            heap_update(i, heap, hpos, evt)

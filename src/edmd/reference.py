@@ -1,0 +1,237 @@
+"""A brute-force reference integrator: the oracle the compiled engine is tested against.
+
+Plain NumPy, O(N²) work per event, no event queue, no cell lists, no ``edmd.engine``. Each step
+looks at every pair (i < j) and every periodic image of the pair, takes the earliest collision,
+moves all particles there in free flight and applies the collision rule. It is meant to be
+slow and obviously right, for small systems (N up to a few dozen) and short runs.
+
+Conventions (as in the rest of edmd): k_B = 1; times are simulation time (length / velocity in
+the user's units), measured from 0 at the start of :func:`run`; contact distance
+σ_ij = (σ_i + σ_j)/2; periodic box [0, L_1) x ... x [0, L_d).
+
+Collision rule (``/work/shared/VALIDATION.md`` §1): ê = (r_i − r_j)/|r_i − r_j| at contact
+(minimum image), g = (v_i − v_j)·ê < 0, μ = m_i m_j/(m_i + m_j),
+
+    v_i' = v_i − (1+ε) μ/m_i g ê,      v_j' = v_j + (1+ε) μ/m_j g ê,
+
+with ε from the restitution model (impact speed |g|, times since each partner's previous
+collision, ``inf`` if none). Each collision loses (1 − ε²) μ g²/2 of kinetic energy and
+transfers an impulse of magnitude |Δp| = (1+ε) μ |g|.
+
+Periodic images. For a pair the search uses the minimum-image separation at the current time
+and the 3^d images obtained by shifting it by {−L, 0, +L} per axis. The minimum image *now* need
+not be the image that collides later, hence the shifts. Images further away can only be reached
+after the relative displacement along some axis a exceeds 1.5 L_a − σ_max, so a candidate is
+accepted only within the horizon H = min_a (L_a − σ_max) / (max_i v_ia − min_i v_ia); if the
+earliest candidate lies beyond H, all particles just fly for H (no collision can happen in that
+interval) and the search is repeated. This keeps the oracle exact even in dilute systems where
+the next collision is several box lengths of flight away.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidParameterError, SimulationError
+from .restitution import as_model
+from .state import State, wrap
+
+#: Give up (SimulationError) after this many consecutive collision-free horizon steps when only
+#: a collision count was requested: the relative trajectories then never seem to meet.
+MAX_EMPTY_STEPS = 10_000
+
+
+@dataclass
+class ReferenceResult:
+    """What :func:`run` returns.
+
+    times : (C,) absolute time of each collision, non-decreasing
+    pairs : (C, 2) int64, the colliding particles (i, j) with i < j
+    state : the final State at time ``time`` (positions wrapped into [0, L), image counts kept)
+    time : the final time (simulation units, from 0 at the start of the run)
+    dissipated : total kinetic energy lost in collisions, Σ (1 − ε²) μ g²/2 (≥ 0)
+    virial : Σ over collisions of σ_ij |Δp| with |Δp| = (1+ε) μ |g| (for the pressure,
+        P V = N T + virial / (d τ))
+    """
+
+    times: np.ndarray
+    pairs: np.ndarray
+    state: State
+    time: float
+    dissipated: float
+    virial: float
+
+
+def _check_collisions(collisions):
+    if collisions is None:
+        return None
+    if isinstance(collisions, bool) or not isinstance(collisions, (int, np.integer)):
+        raise InvalidParameterError(
+            f"collisions must be a non-negative integer, got {collisions!r}"
+        )
+    if collisions < 0:
+        raise InvalidParameterError(f"collisions must be >= 0, got {collisions}")
+    return int(collisions)
+
+
+def _check_time(time):
+    if time is None:
+        return None
+    if isinstance(time, bool) or not isinstance(time, (int, float, np.integer, np.floating)):
+        raise InvalidParameterError(f"time must be a finite number >= 0, got {time!r}")
+    time = float(time)
+    if not (math.isfinite(time) and time >= 0.0):
+        raise InvalidParameterError(f"time must be finite and >= 0, got {time}")
+    return time
+
+
+def collision_times(dr: np.ndarray, dv: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Time until contact for separations ``dr`` (…, d), relative velocities ``dv`` (…, d) and
+    contact distances ``sigma`` (…), ``inf`` where the pair does not collide.
+
+    Numerically stable root (Bannerman, Strobl, Formella & Pöschel, "Stable algorithm for event
+    detection in event-driven particle dynamics", Comput. Part. Mech. 1, 191 (2014)): b = dr·dv; no collision if b >= 0; 0 if already at or inside contact
+    (c = dr² − σ² <= 0) while approaching; otherwise, with disc = b² − dv² c, none if disc < 0
+    and dt = c / (−b + √disc) else.
+    """
+    b = np.einsum("...k,...k->...", dr, dv)
+    c = np.einsum("...k,...k->...", dr, dr) - sigma**2
+    v2 = np.einsum("...k,...k->...", dv, dv)
+    disc = b * b - v2 * c
+    approaching = b < 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dt = c / (-b + np.sqrt(np.where(disc >= 0.0, disc, 0.0)))
+    dt = np.where(c <= 0.0, 0.0, dt)
+    hit = approaching & ((c <= 0.0) | (disc >= 0.0))
+    return np.where(hit, dt, np.inf)
+
+
+def run(state: State, restitution=1.0, collisions: int | None = None,
+        time: float | None = None) -> ReferenceResult:
+    """Brute-force event-driven dynamics from ``state`` (taken at time 0; not modified).
+
+    Parameters
+    ----------
+    state : the starting State
+    restitution : a float ε in [0, 1] (constant restitution) or a restitution model
+    collisions : stop after this many pair collisions
+    time : stop at this absolute time (simulation units, from 0): the state is advanced by free
+        flight to exactly ``time``; collisions at times <= ``time`` are processed, later ones not
+
+    At least one of ``collisions`` and ``time`` must be given; the run stops at whichever comes
+    first. Returns a :class:`ReferenceResult`.
+
+    Raises InvalidParameterError (a ValueError) for bad arguments, and SimulationError (a
+    RuntimeError) when only ``collisions`` is given and no (further) collision can happen.
+    """
+    if not isinstance(state, State):
+        raise InvalidParameterError(f"state must be an edmd.State, got {type(state).__name__}")
+    model = as_model(restitution)
+    collisions = _check_collisions(collisions)
+    t_stop = _check_time(time)
+    if collisions is None and t_stop is None:
+        raise InvalidParameterError("give collisions= or time= (or both) to say when to stop")
+
+    n, dim = state.n, state.dim
+    box = state.box.copy()
+    m = state.masses.copy()
+    diam = state.diameters.copy()
+    # positions at the reference time t_ref (unwrapped: they drift out of the box; only
+    # minimum-image differences are ever used, and they are wrapped at the end)
+    r = state.positions.copy()
+    v = state.velocities.copy()
+    t_ref = 0.0
+    t = 0.0  # current time; r + v (t - t_ref) are the positions now
+
+    iu, ju = np.triu_indices(n, k=1)
+    sigma = 0.5 * (diam[iu] + diam[ju])
+    sigma_max = float(diam.max())
+    shifts = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=dim))) * box  # (3^d, d)
+    last = np.full(n, -np.inf)  # time of each particle's previous collision
+
+    times: list[float] = []
+    pairs: list[tuple[int, int]] = []
+    dissipated = 0.0
+    virial = 0.0
+    empty_steps = 0
+
+    while collisions is None or len(times) < collisions:
+        # ---- earliest collision over all pairs and the 3^d images around the minimum image
+        r_now = r + v * (t - t_ref)
+        dr0 = r_now[iu] - r_now[ju]
+        dr0 -= box * np.round(dr0 / box)
+        dv = v[iu] - v[ju]
+        if iu.size:
+            dt_all = collision_times(dr0[None, :, :] - shifts[:, None, :], dv[None, :, :],
+                                     sigma[None, :])
+            flat = int(np.argmin(dt_all))
+            dt = float(dt_all.flat[flat])
+            p = flat % iu.size
+        else:
+            dt, p = math.inf, -1
+        # ---- horizon within which images beyond +-L cannot be involved
+        spread = v.max(axis=0) - v.min(axis=0)
+        with np.errstate(divide="ignore"):
+            horizon = float(np.min(np.where(spread > 0, (box - sigma_max) / spread, np.inf)))
+
+        if dt > horizon:  # nothing can collide before t + horizon: fly and look again
+            if t_stop is not None and t + horizon >= t_stop:
+                t = t_stop
+                break
+            if math.isinf(horizon) or (t_stop is None and empty_steps >= MAX_EMPTY_STEPS):
+                if t_stop is not None:  # provably no collision ever: fly to the stop time
+                    t = t_stop
+                    break
+                raise SimulationError(
+                    f"no further collision is possible after {len(times)} of {collisions} "
+                    f"requested collisions (t = {t:.6g}): "
+                    + ("no pair has a non-zero relative velocity"
+                       if math.isinf(horizon) else
+                       f"the relative trajectories did not meet within {MAX_EMPTY_STEPS} "
+                       "box-crossing times")
+                    + "; give time= instead, or start from a state whose particles can meet"
+                )
+            t += horizon
+            empty_steps += 1
+            continue
+
+        t_event = t + dt
+        if t_stop is not None and t_event > t_stop:
+            t = t_stop
+            break
+        empty_steps = 0
+        # ---- advance everybody to the event, then collide pair (i, j)
+        t = t_event
+        r = r + v * (t - t_ref)
+        t_ref = t
+        i, j = int(iu[p]), int(ju[p])
+        rij = r[i] - r[j]
+        rij -= box * np.round(rij / box)  # minimum image at contact
+        e = rij / math.sqrt(float(rij @ rij))
+        g = float((v[i] - v[j]) @ e)  # < 0: approaching
+        mu = m[i] * m[j] / (m[i] + m[j])
+        eps = float(model.restitution(abs(g), t - last[i], t - last[j]))
+        v[i] = v[i] - (1.0 + eps) * mu / m[i] * g * e
+        v[j] = v[j] + (1.0 + eps) * mu / m[j] * g * e
+        dissipated += 0.5 * (1.0 - eps * eps) * mu * g * g
+        virial += float(sigma[p]) * (1.0 + eps) * mu * abs(g)
+        last[i] = last[j] = t
+        times.append(t)
+        pairs.append((i, j))
+
+    r_final = r + v * (t - t_ref)
+    r_wrapped = wrap(r_final, box)
+    images = state.images + np.round((r_final - r_wrapped) / box).astype(np.int64)
+    final = State(r_wrapped, v, box, diam, m, images=images, check_overlaps=False)
+    return ReferenceResult(
+        times=np.array(times, dtype=np.float64),
+        pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2),
+        state=final,
+        time=float(t),
+        dissipated=float(dissipated),
+        virial=float(virial),
+    )

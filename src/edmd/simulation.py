@@ -1,0 +1,370 @@
+"""Simulation: a thin Python driver around the compiled event loop.
+
+The Simulation owns the engine arrays (positions at particle-local clocks, velocities, cells,
+the event queue) and calls :func:`edmd.engine.loop.run_loop` in chunks. Between chunks Python
+checks for Ctrl-C and feeds observers; a stop never writes into the engine state, so a run cut
+into any chunks is bit-identical to one uninterrupted run.
+
+Conventions: k_B = 1, times in simulation units (σ √(m/T) for σ = m = T = 1), ``collisions``
+counts pair collisions C, collisions per particle c = 2C/N.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import restitution as _restitution
+from .engine import loop as _loop
+from .engine.cells import grid_shape
+from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterError,
+                     SimulationError)
+from .state import State, wrap
+
+CHECKPOINT_FORMAT = "edmd-checkpoint"
+CHECKPOINT_VERSION = 1
+#: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
+CHUNK = 1 << 20
+
+_ARRAYS = ("r", "v", "tl", "ncoll", "tlast", "burst", "images", "cellc", "head", "nxt", "prv",
+           "box", "ncell", "cellw", "diam", "mass", "params", "evt", "evp", "evc", "heap",
+           "hpos", "fs", "ist")
+
+
+@dataclass
+class Counters:
+    """Event statistics since the start: collisions, all events, cell crossings, stale events."""
+
+    collisions: int
+    events: int
+    crossings: int
+    stale: int
+    rescales: int
+    rebases: int
+
+
+def _nonneg_int(x, name):
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 0:
+        raise InvalidParameterError(f"{name} must be a non-negative integer, got {x!r}")
+    return int(x)
+
+
+class Simulation:
+    """Event-driven dynamics of a :class:`State`.
+
+    Parameters
+    ----------
+    state : the initial State (copied).
+    restitution : a float in [0, 1] (a :class:`~edmd.restitution.Constant`) or a model object.
+    rescale_every : if given, every that many collisions the centre-of-mass velocity is removed
+        and the engine velocities are rescaled to ``rescale_temperature`` (default: the initial
+        temperature). True time and true velocities are tracked through the cumulative factor, so
+        ``sim.time`` and ``sim.state`` are unchanged physics; long cooling runs never underflow.
+        (The scaled homogeneous cooling state is unchanged by such rescaling.)
+    rebase_every : collisions between time re-basings (default ≈ 16 per particle).
+    collapse_collisions, collapse_rel_dt : inelastic-collapse detector: a particle with more than
+        ``collapse_collisions`` collisions in a row, each less than ``collapse_rel_dt`` × (smallest
+        diameter / rms speed) after its previous one, stops the run with
+        :class:`~edmd.errors.InelasticCollapseError`. ``collapse_collisions=0`` disables it.
+    """
+
+    def __init__(self, state: State, restitution=1.0, *, rescale_every: int | None = None,
+                 rescale_temperature: float | None = None, rebase_every: int | None = None,
+                 collapse_collisions: int = 1000, collapse_rel_dt: float = 1e-9):
+        if not isinstance(state, State):
+            raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
+        self.model = _restitution.as_model(restitution)
+        n, dim = state.n, state.dim
+        self.rescale_every = 0 if rescale_every is None else _nonneg_int(rescale_every, "rescale_every")
+        if rescale_temperature is None:
+            rescale_temperature = state.temperature
+        if not (math.isfinite(rescale_temperature) and rescale_temperature > 0):
+            raise InvalidParameterError(
+                f"rescale_temperature must be positive and finite, got {rescale_temperature!r}")
+        self.rescale_temperature = float(rescale_temperature)
+        self.rebase_every = (max(16 * n, 1 << 14) if rebase_every is None
+                             else _nonneg_int(rebase_every, "rebase_every"))
+        self.collapse_collisions = _nonneg_int(collapse_collisions, "collapse_collisions")
+        if not (collapse_rel_dt >= 0 and math.isfinite(collapse_rel_dt)):
+            raise InvalidParameterError(f"collapse_rel_dt must be >= 0, got {collapse_rel_dt!r}")
+        self.collapse_rel_dt = float(collapse_rel_dt)
+        kind, params = self.model.lower()
+        self._kind = int(kind)
+        a = {}
+        a["r"] = state.positions.copy()
+        a["v"] = state.velocities.copy()
+        a["tl"] = np.zeros(n)
+        a["ncoll"] = np.zeros(n, np.int64)
+        a["tlast"] = np.full(n, -np.inf)
+        a["burst"] = np.zeros(n, np.int64)
+        a["images"] = state.images.copy()
+        a["box"] = state.box.copy()
+        a["ncell"], a["cellw"] = grid_shape(state.box, float(state.diameters.max()))
+        if np.any(a["ncell"] < 3):
+            raise InvalidParameterError("the box needs at least 3 cells per axis")  # State checks this
+        a["cellc"] = np.zeros((n, dim), np.int64)
+        a["head"] = np.full(int(np.prod(a["ncell"])), -1, np.int64)
+        a["nxt"] = np.full(n, -1, np.int64)
+        a["prv"] = np.full(n, -1, np.int64)
+        a["diam"] = state.diameters.copy()
+        a["mass"] = state.masses.copy()
+        a["params"] = np.asarray(params, np.float64)
+        a["evt"] = np.zeros(n)
+        a["evp"] = np.zeros(n, np.int64)
+        a["evc"] = np.zeros(n, np.int64)
+        a["heap"] = np.zeros(n, np.int64)
+        a["hpos"] = np.zeros(n, np.int64)
+        fs = np.zeros(_loop.N_FS)
+        fs[_loop.SCALE] = 1.0
+        fs[_loop.ENERGY] = state.kinetic_energy
+        fs[_loop.MASS] = state.masses.sum()
+        fs[_loop.DMIN] = state.diameters.min()
+        a["fs"] = fs
+        a["ist"] = np.zeros(_loop.N_IST, np.int64)
+        self._a = a
+        _loop.initialize(a["r"], a["v"], a["tl"], a["ncoll"], a["cellc"], a["head"], a["nxt"],
+                         a["prv"], a["box"], a["ncell"], a["cellw"], a["diam"], a["evt"],
+                         a["evp"], a["evc"], a["heap"], a["hpos"])
+        self.observers = []
+
+    # ------------------------------------------------------------------ running
+    def run(self, collisions: int | None = None, time: float | None = None) -> "Simulation":
+        """Advance by ``collisions`` more pair collisions or ``time`` more time, whichever is
+        reached first (at least one is required). A time stop lands exactly on the requested
+        time. Returns self."""
+        if collisions is None and time is None:
+            raise InvalidParameterError("run needs collisions= or time= (or both)")
+        stop_c = np.iinfo(np.int64).max
+        stop_t = math.inf
+        if collisions is not None:
+            stop_c = self.collisions + _nonneg_int(collisions, "collisions")
+        if time is not None:
+            try:
+                time = float(time)
+            except (TypeError, ValueError):
+                raise InvalidParameterError(f"time must be a number, got {time!r}") from None
+            if not (time >= 0 and math.isfinite(time)):
+                raise InvalidParameterError(f"time must be finite and >= 0, got {time!r}")
+            stop_t = self.time + time
+        self._run_until(stop_c, stop_t)
+        return self
+
+    def _run_until(self, stop_c: int, stop_t: float) -> int:
+        """Run to absolute targets, honouring observers; returns the final STOP_* code."""
+        while True:
+            code = self._advance(stop_c, stop_t)
+            if code != _loop.STOP_COLLISIONS or self.collisions >= stop_c:
+                return code
+
+    def _advance(self, stop_c: int, stop_t: float) -> int:
+        """One compiled call, at most CHUNK collisions."""
+        a = self._a
+        target = min(stop_c, self.collisions + CHUNK)
+        code = _loop.run_loop(
+            a["r"], a["v"], a["tl"], a["ncoll"], a["tlast"], a["burst"], a["images"],
+            a["cellc"], a["head"], a["nxt"], a["prv"], a["box"], a["ncell"], a["cellw"],
+            a["diam"], a["mass"], self._kind, a["params"], a["evt"], a["evp"], a["evc"],
+            a["heap"], a["hpos"], a["fs"], a["ist"], target, stop_t, self.rebase_every,
+            self.rescale_every, self.rescale_temperature, self.collapse_collisions,
+            self.collapse_rel_dt)
+        if code == _loop.STOP_COLLAPSE:
+            i, j = int(a["ist"][_loop.BAD_I]), int(a["ist"][_loop.BAD_J])
+            raise InelasticCollapseError(
+                f"inelastic collapse at time {self.time:.6g} after {self.collisions} collisions: "
+                f"particles {i} and {j} took part in more than {self.collapse_collisions} "
+                f"collisions in a row, each within {self.collapse_rel_dt:g} x (diameter / rms "
+                "speed) of the previous one (McNamara & Young 1992). The run stopped instead of "
+                "hanging; its state before the pile-up is kept. Use restitution=edmd.TC(eps, tc) "
+                "with tc ~ 1e-4 mean free times, or edmd.Viscoelastic(...), whose restitution "
+                "tends to 1 for slow impacts."
+            )
+        if code == _loop.STOP_NO_EVENTS:
+            raise SimulationError(
+                "no further events: no pair will ever collide (all particles at rest?); "
+                "give the particles velocities or run for a time instead"
+            )
+        return code
+
+    # ------------------------------------------------------------------ read-outs
+    @property
+    def n(self) -> int:
+        return self._a["r"].shape[0]
+
+    @property
+    def dim(self) -> int:
+        return self._a["r"].shape[1]
+
+    @property
+    def time(self) -> float:
+        """Total simulated (true) time."""
+        return float(self._a["fs"][_loop.TRUE_NOW])
+
+    @property
+    def collisions(self) -> int:
+        """Total number of pair collisions C."""
+        return int(self._a["ist"][_loop.COLLISIONS])
+
+    @property
+    def collisions_per_particle(self) -> float:
+        """c = 2 C / N."""
+        return 2.0 * self.collisions / self.n
+
+    @property
+    def counters(self) -> Counters:
+        ist = self._a["ist"]
+        return Counters(int(ist[_loop.COLLISIONS]), int(ist[_loop.EVENTS]),
+                        int(ist[_loop.CROSSINGS]), int(ist[_loop.STALE]),
+                        int(ist[_loop.RESCALES]), int(ist[_loop.REBASES]))
+
+    @property
+    def virial_sum(self) -> float:
+        """Σ over all collisions of σ_ij |Δp| (true units); P V = N T + virial / (d τ)."""
+        return float(self._a["fs"][_loop.VIRIAL])
+
+    @property
+    def dissipated_energy(self) -> float:
+        """Total kinetic energy lost in inelastic collisions (true units)."""
+        return float(self._a["fs"][_loop.DISSIPATED])
+
+    @property
+    def velocity_scale(self) -> float:
+        """S: engine velocities are S × true velocities (1 unless rescaling is on)."""
+        return float(self._a["fs"][_loop.SCALE])
+
+    @property
+    def particle_collisions(self) -> np.ndarray:
+        """Collisions each particle took part in (a copy)."""
+        return self._a["ncoll"].copy()
+
+    def positions_now(self) -> np.ndarray:
+        """Positions synchronised to ``self.time``, wrapped into [0, L) (a new array)."""
+        a = self._a
+        dt = a["fs"][_loop.T_NOW] - a["tl"]
+        return a["r"] + a["v"] * dt[:, None]
+
+    @property
+    def state(self) -> State:
+        """A copy of the system synchronised to ``self.time`` (true velocities)."""
+        a = self._a
+        r = self.positions_now()
+        return State(r, a["v"] / a["fs"][_loop.SCALE], a["box"], a["diam"], a["mass"],
+                     images=a["images"], check_overlaps=False)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """True velocities (a copy); cheaper than ``state`` when positions are not needed."""
+        return self._a["v"] / self._a["fs"][_loop.SCALE]
+
+    # ------------------------------------------------------------------ checkpoints
+    def _meta(self) -> dict:
+        import edmd
+
+        return {
+            "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+            "edmd_version": edmd.__version__,
+            "model": self.model.to_dict(), "kind": self._kind,
+            "rescale_every": self.rescale_every, "rescale_temperature": self.rescale_temperature,
+            "rebase_every": self.rebase_every, "collapse_collisions": self.collapse_collisions,
+            "collapse_rel_dt": self.collapse_rel_dt,
+            "n": self.n, "dim": self.dim,
+        }
+
+    def save(self, path, extra: dict | None = None) -> None:
+        """Write an exact checkpoint (NumPy .npz + JSON metadata, no pickle), atomically:
+        the file is written beside ``path`` and renamed, so a crash never leaves half a file.
+        ``extra`` is JSON-able metadata stored alongside (e.g. by observers or the CLI)."""
+        path = os.fspath(path)
+        meta = self._meta()
+        meta["extra"] = extra or {}
+        arrays = {k: self._a[k] for k in _ARRAYS}
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+        d = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=".edmd-ckpt-", dir=d)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @staticmethod
+    def read_checkpoint(path) -> tuple[dict, dict]:
+        """(metadata, arrays) of a checkpoint, fully validated; raises CheckpointError."""
+        path = os.fspath(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except FileNotFoundError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise CheckpointError(
+                f"{path} is not a readable edmd checkpoint (truncated or another format): {exc}"
+            ) from None
+        if "meta" not in data:
+            raise CheckpointError(f"{path} is not an edmd checkpoint: it has no metadata")
+        try:
+            meta = json.loads(bytes(data.pop("meta")).decode())
+        except (ValueError, UnicodeDecodeError):
+            raise CheckpointError(f"{path}: the checkpoint metadata is corrupt") from None
+        if meta.get("format") != CHECKPOINT_FORMAT:
+            raise CheckpointError(f"{path} is not an edmd checkpoint")
+        if meta.get("version") != CHECKPOINT_VERSION:
+            raise CheckpointError(
+                f"{path} has checkpoint format version {meta.get('version')}; this edmd reads "
+                f"version {CHECKPOINT_VERSION}"
+            )
+        missing = [k for k in _ARRAYS if k not in data]
+        if missing:
+            raise CheckpointError(f"{path} lacks arrays {missing}: not a complete checkpoint")
+        n, dim = int(meta["n"]), int(meta["dim"])
+        ncells = int(np.prod(data["ncell"])) if data["ncell"].shape == (dim,) else -1
+        expect = {
+            "r": ((n, dim), np.float64), "v": ((n, dim), np.float64), "tl": ((n,), np.float64),
+            "ncoll": ((n,), np.int64), "tlast": ((n,), np.float64), "burst": ((n,), np.int64),
+            "images": ((n, dim), np.int64), "cellc": ((n, dim), np.int64),
+            "head": ((ncells,), np.int64), "nxt": ((n,), np.int64), "prv": ((n,), np.int64),
+            "box": ((dim,), np.float64), "ncell": ((dim,), np.int64),
+            "cellw": ((dim,), np.float64), "diam": ((n,), np.float64),
+            "mass": ((n,), np.float64), "params": ((3,), np.float64),
+            "evt": ((n,), np.float64), "evp": ((n,), np.int64), "evc": ((n,), np.int64),
+            "heap": ((n,), np.int64), "hpos": ((n,), np.int64),
+            "fs": ((_loop.N_FS,), np.float64), "ist": ((_loop.N_IST,), np.int64),
+        }
+        for k, (shape, dtype) in expect.items():
+            if data[k].shape != shape or data[k].dtype != dtype:
+                raise CheckpointError(
+                    f"{path}: array {k!r} has shape {data[k].shape} and dtype {data[k].dtype}, "
+                    f"expected {shape} {np.dtype(dtype)}"
+                )
+        return meta, data
+
+    @classmethod
+    def load(cls, path) -> "Simulation":
+        """A Simulation continuing exactly where ``save`` left it."""
+        meta, data = cls.read_checkpoint(path)
+        sim = cls.__new__(cls)
+        sim.model = _restitution.from_dict(meta["model"])
+        sim._kind = int(meta["kind"])
+        sim.rescale_every = int(meta["rescale_every"])
+        sim.rescale_temperature = float(meta["rescale_temperature"])
+        sim.rebase_every = int(meta["rebase_every"])
+        sim.collapse_collisions = int(meta["collapse_collisions"])
+        sim.collapse_rel_dt = float(meta["collapse_rel_dt"])
+        sim._a = {k: np.ascontiguousarray(data[k]) for k in _ARRAYS}
+        sim.observers = []
+        sim.checkpoint_extra = meta.get("extra", {})
+        return sim
+
+    def __repr__(self):
+        return (f"Simulation(n={self.n}, dim={self.dim}, model={self.model}, time={self.time:.6g}, "
+                f"collisions={self.collisions})")
