@@ -94,9 +94,10 @@ def collision_times(dr: np.ndarray, dv: np.ndarray, sigma: np.ndarray) -> np.nda
     contact distances ``sigma`` (…), ``inf`` where the pair does not collide.
 
     Numerically stable root (Bannerman, Strobl, Formella & Pöschel, "Stable algorithm for event
-    detection in event-driven particle dynamics", Comput. Part. Mech. 1, 191 (2014)): b = dr·dv; no collision if b >= 0; 0 if already at or inside contact
-    (c = dr² − σ² <= 0) while approaching; otherwise, with disc = b² − dv² c, none if disc < 0
-    and dt = c / (−b + √disc) else.
+    detection in event-driven particle dynamics", Comput. Part. Mech. 1, 191 (2014)):
+    b = dr·dv; no collision if b >= 0; 0 if already at or inside contact (c = dr² − σ² <= 0)
+    while approaching; otherwise, with disc = b² − dv² c, none if disc < 0 and
+    dt = c / (−b + √disc) else.
     """
     b = np.einsum("...k,...k->...", dr, dv)
     c = np.einsum("...k,...k->...", dr, dr) - sigma**2
@@ -178,7 +179,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         with np.errstate(divide="ignore"):
             horizon = float(np.min(np.where(spread > 0, (box - sigma_max) / spread, np.inf)))
 
-        if dt > horizon:  # nothing can collide before t + horizon: fly and look again
+        if dt > horizon or math.isinf(dt):  # no collision before t + horizon: fly, look again
             if t_stop is not None and t + horizon >= t_stop:
                 t = t_stop
                 break

@@ -32,6 +32,8 @@ CHECKPOINT_VERSION = 1
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
+_NO_LIMIT = np.iinfo(np.int64).max
+
 _ARRAYS = ("r", "v", "tl", "ncoll", "tlast", "burst", "images", "cellc", "head", "nxt", "prv",
            "box", "ncell", "cellw", "diam", "mass", "params", "evt", "evp", "evc", "heap",
            "hpos", "fs", "ist")
@@ -76,7 +78,7 @@ class Simulation:
 
     def __init__(self, state: State, restitution=1.0, *, rescale_every: int | None = None,
                  rescale_temperature: float | None = None, rebase_every: int | None = None,
-                 collapse_collisions: int = 1000, collapse_rel_dt: float = 1e-9):
+                 collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         self.model = _restitution.as_model(restitution)
@@ -94,6 +96,8 @@ class Simulation:
         if not (collapse_rel_dt >= 0 and math.isfinite(collapse_rel_dt)):
             raise InvalidParameterError(f"collapse_rel_dt must be >= 0, got {collapse_rel_dt!r}")
         self.collapse_rel_dt = float(collapse_rel_dt)
+        # generous: a very dilute gas makes ~2 λ/σ cell crossings between two collisions
+        self.idle_limit = 10_000_000 + 100 * n
         kind, params = self.model.lower()
         self._kind = int(kind)
         a = {}
@@ -140,7 +144,7 @@ class Simulation:
         time. Returns self."""
         if collisions is None and time is None:
             raise InvalidParameterError("run needs collisions= or time= (or both)")
-        stop_c = np.iinfo(np.int64).max
+        stop_c = _NO_LIMIT
         stop_t = math.inf
         if collisions is not None:
             stop_c = self.collisions + _nonneg_int(collisions, "collisions")
@@ -172,7 +176,14 @@ class Simulation:
             a["diam"], a["mass"], self._kind, a["params"], a["evt"], a["evp"], a["evc"],
             a["heap"], a["hpos"], a["fs"], a["ist"], target, stop_t, self.rebase_every,
             self.rescale_every, self.rescale_temperature, self.collapse_collisions,
-            self.collapse_rel_dt)
+            self.collapse_rel_dt, self.idle_limit if stop_c < _NO_LIMIT else 0)
+        if code == _loop.STOP_IDLE:
+            raise SimulationError(
+                f"no collision in the last {self.idle_limit} events (time {self.time:.6g}, "
+                f"{self.collisions} collisions): the particles fly without meeting, e.g. a "
+                "cluster that collapsed inelastically now moves rigidly. Run for a time instead "
+                "of a collision count, or use edmd.TC / edmd.Viscoelastic to avoid collapse"
+            )
         if code == _loop.STOP_COLLAPSE:
             i, j = int(a["ist"][_loop.BAD_I]), int(a["ist"][_loop.BAD_J])
             raise InelasticCollapseError(
@@ -183,6 +194,12 @@ class Simulation:
                 "hanging; its state before the pile-up is kept. Use restitution=edmd.TC(eps, tc) "
                 "with tc ~ 1e-4 mean free times, or edmd.Viscoelastic(...), whose restitution "
                 "tends to 1 for slow impacts."
+            )
+        if code == _loop.STOP_BREAKDOWN:
+            raise SimulationError(
+                f"floating-point breakdown at time {self.time:.6g}: an event time is NaN, most "
+                "likely because velocities underflowed in a long cooling run; use "
+                "rescale_every= to keep engine velocities at a fixed temperature"
             )
         if code == _loop.STOP_NO_EVENTS:
             raise SimulationError(
@@ -360,6 +377,7 @@ class Simulation:
         sim.rebase_every = int(meta["rebase_every"])
         sim.collapse_collisions = int(meta["collapse_collisions"])
         sim.collapse_rel_dt = float(meta["collapse_rel_dt"])
+        sim.idle_limit = 10_000_000 + 100 * int(meta["n"])
         sim._a = {k: np.ascontiguousarray(data[k]) for k in _ARRAYS}
         sim.observers = []
         sim.checkpoint_extra = meta.get("extra", {})

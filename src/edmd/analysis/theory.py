@@ -85,7 +85,9 @@ _KEY_TOL = 1e-9
 # ---------------------------------------------------------------------------------------------
 
 def _dim(dim) -> int:
-    if isinstance(dim, (bool, np.bool_)) or dim not in (2, 3):
+    ok = (not isinstance(dim, (bool, np.bool_, str, bytes)) and np.ndim(dim) == 0
+          and isinstance(dim, (int, float, np.integer, np.floating)) and dim in (2, 3))
+    if not ok:
         raise InvalidParameterError(
             f"dimension must be 2 (hard disks) or 3 (hard spheres), got {dim!r}")
     return int(dim)

@@ -9,7 +9,7 @@ in two small arrays so that the loop can be stopped and resumed exactly:
 [ENERGY] kinetic energy in engine units, [MASS] total mass, [DMIN] smallest diameter.
 
 ``ist`` int64: [COLLISIONS], [EVENTS], [CROSSINGS], [STALE], [BAD_I], [BAD_J], [RESCALES],
-[REBASES].
+[REBASES], [IDLE] events since the last collision.
 
 Status codes returned by :func:`run_loop`.
 """
@@ -24,13 +24,15 @@ from .queue import heap_build, heap_update
 
 T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(9)
 N_FS = 9
-COLLISIONS, EVENTS, CROSSINGS, STALE, BAD_I, BAD_J, RESCALES, REBASES = range(8)
-N_IST = 8
+COLLISIONS, EVENTS, CROSSINGS, STALE, BAD_I, BAD_J, RESCALES, REBASES, IDLE = range(9)
+N_IST = 9
 
 STOP_COLLISIONS = 0
 STOP_TIME = 1
 STOP_COLLAPSE = 2
 STOP_NO_EVENTS = 3
+STOP_BREAKDOWN = 4
+STOP_IDLE = 5
 
 
 @njit(cache=True)
@@ -111,7 +113,7 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
              box, ncell, cellw, diam, mass, kind, params,
              evt, evp, evc, heap, hpos, fs, ist,
              stop_collisions, stop_time, rebase_every, rescale_every, rescale_temperature,
-             collapse_collisions, collapse_rel_dt):
+             collapse_collisions, collapse_rel_dt, idle_limit):
     """Process events until ``ist[COLLISIONS] == stop_collisions`` or true time would pass
     ``stop_time``; returns a STOP_* code.
 
@@ -122,6 +124,8 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
     Collapse: a collision of a particle whose previous collision lies less than
     ``collapse_rel_dt`` × (smallest diameter / rms speed) back in time increments its burst
     counter (any other resets it); more than ``collapse_collisions`` in a row stops the run.
+    More than ``idle_limit`` events (if > 0) without a collision stop it too: the particles then
+    fly on for ever without meeting (e.g. a collapsed cluster moving rigidly).
     """
     n, dim = r.shape
     dr = np.empty(dim)
@@ -134,6 +138,9 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
         te = evt[i]
         base = fs[BASE]
         scale = fs[SCALE]
+        if te != te:
+            # NaN: velocities or times under- or overflowed (e.g. a gas cooled to 1e-300)
+            return STOP_BREAKDOWN
         if te == np.inf or base + scale * te > stop_time:
             if stop_time == np.inf:
                 return STOP_NO_EVENTS
@@ -141,6 +148,9 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
             fs[TRUE_NOW] = stop_time
             return STOP_TIME
         ist[EVENTS] += 1
+        ist[IDLE] += 1
+        if idle_limit > 0 and ist[IDLE] > idle_limit:
+            return STOP_IDLE
         fs[T_NOW] = te
         p = evp[i]
         if p >= 0:
@@ -168,6 +178,7 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
             since_p = now_true - tlast[p]
             if collide(i, p, r, v, box, diam, mass, kind, params, inv_scale, since_i, since_p, out):
                 ist[COLLISIONS] += 1
+                ist[IDLE] = 0
                 ncoll[i] += 1
                 ncoll[p] += 1
                 fs[TRUE_NOW] = now_true
