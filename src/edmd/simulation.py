@@ -159,11 +159,46 @@ class Simulation:
         self._run_until(stop_c, stop_t)
         return self
 
+    def attach(self, observer) -> "Simulation":
+        """Call ``observer(sim)`` at the instants it asks for during later runs.
+
+        An observer has a method ``next_trigger(sim) -> (collisions, time)`` giving the absolute
+        collision count and/or absolute time of its next sample (``None`` for either means no
+        such trigger), and is called as ``observer(sim)`` when the run reaches it. The run stops
+        exactly there; a stop never changes the trajectory. See :mod:`edmd.observe`.
+        """
+        if not (callable(observer) and hasattr(observer, "next_trigger")):
+            raise InvalidParameterError(
+                "an observer must be callable and have next_trigger(sim) -> (collisions, time)")
+        self.observers.append(observer)
+        return self
+
+    def detach(self, observer) -> None:
+        self.observers.remove(observer)
+
+    def _due(self, observer) -> bool:
+        nc, nt = observer.next_trigger(self)
+        return (nc is not None and self.collisions >= nc) or (nt is not None and self.time >= nt)
+
     def _run_until(self, stop_c: int, stop_t: float) -> int:
-        """Run to absolute targets, honouring observers; returns the final STOP_* code."""
+        """Run to absolute targets, stopping at observer triggers; returns the final STOP_* code."""
         while True:
-            code = self._advance(stop_c, stop_t)
-            if code != _loop.STOP_COLLISIONS or self.collisions >= stop_c:
+            for obs in self.observers:
+                # an observer asking for an instant already passed records now (at most once)
+                if self._due(obs):
+                    obs(self)
+            target_c, target_t = stop_c, stop_t
+            for obs in self.observers:
+                nc, nt = obs.next_trigger(self)
+                if nc is not None:
+                    target_c = min(target_c, int(nc))
+                if nt is not None:
+                    target_t = min(target_t, float(nt))
+            code = self._advance(target_c, target_t)
+            for obs in self.observers:
+                if self._due(obs):
+                    obs(self)
+            if self.collisions >= stop_c or (code == _loop.STOP_TIME and self.time >= stop_t):
                 return code
 
     def _advance(self, stop_c: int, stop_t: float) -> int:
