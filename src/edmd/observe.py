@@ -1,0 +1,639 @@
+"""Observers: record quantities at exact instants of a run without changing it.
+
+A :class:`Trigger` says *when* to sample, an :class:`Observer` says *what* to record. Attach an
+observer with ``sim.attach(obs)``; during later runs the simulation stops exactly at every
+instant the trigger asks for and calls ``obs(sim)``. Observers only read ``sim.velocities``,
+``sim.state``, ``sim.positions_now()`` and the counters, and a stop never writes into the engine
+state, so a run with observers is bit-identical to the same run without them.
+
+Conventions (as in the rest of edmd): k_B = 1; times in simulation units (σ √(m/T) for
+σ = m = T = 1); ``collisions`` is the number of pair collisions C since the start of the
+simulation; collisions per particle c = 2C/N; kinetic temperature
+T = Σ m (v − V_cm)² / (d N) with V_cm the centre-of-mass velocity. All instants are *absolute*
+simulation values (``sim.time``, ``sim.collisions``, ``sim.collisions_per_particle``).
+
+Example::
+
+    log = ThermoLog(Every(per_particle=1.0))
+    snaps = VelocitySampler(LogSpaced(0.01, 100.0, 30, unit="time"))
+    sim.attach(log).attach(snaps)
+    sim.run(collisions=100_000)
+    rec = log.to_records()          # rec["time"], rec["temperature"], rec["compressibility"], ...
+    v = snaps.velocities            # (samples, N, d) float64
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+
+import numpy as np
+
+from .errors import InvalidParameterError
+
+__all__ = [
+    "Trigger", "Every", "LogSpaced", "Observer", "ThermoLog", "VelocitySampler",
+    "PositionSampler", "SubBoxCounter", "per_particle_to_collisions",
+]
+
+_UNITS = ("collisions", "per_particle", "time")
+
+
+# ---------------------------------------------------------------------------------- helpers
+def per_particle_to_collisions(c: float, n: int) -> int:
+    """The first pair-collision count C with 2C/N >= c, i.e. ceil(c N / 2).
+
+    A value of c N / 2 within a relative 1e-9 of an integer is taken to be that integer, so that
+    round-off in c (e.g. 3 × 0.1) never pushes an instant one collision late.
+    """
+    x = float(c) * n / 2.0
+    r = round(x)
+    if abs(x - r) <= 1e-9 * max(1.0, abs(x)):
+        return int(r)
+    return int(math.ceil(x))
+
+
+def _positive_number(x, name) -> float:
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
+    if isinstance(x, bool) or not (f > 0 and math.isfinite(f)):
+        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
+    return f
+
+
+def _positive_int(x, name) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x <= 0:
+        raise InvalidParameterError(f"{name} must be a positive integer, got {x!r}")
+    return int(x)
+
+
+def _current(sim, unit):
+    """The simulation's present value in ``unit``."""
+    if unit == "time":
+        return sim.time
+    if unit == "collisions":
+        return sim.collisions
+    return sim.collisions_per_particle
+
+
+# ---------------------------------------------------------------------------------- triggers
+class Trigger:
+    """When to sample: a sequence of absolute instants in one unit.
+
+    ``next_target(sim)`` gives the next instant as ``(collisions, time)``, with exactly one of the
+    two not None (or ``(None, None)`` once the schedule is exhausted); ``advance(sim)`` moves past
+    every instant the simulation has reached. Instants already passed when the trigger is first
+    asked are skipped; an instant equal to the present state fires at once. A trigger is stateful
+    and belongs to one observer and one simulation: give each observer its own.
+
+    The ``unit`` is ``"collisions"`` (pair collisions C), ``"per_particle"`` (c = 2C/N; an instant
+    c is reached at the collision count ceil(c N / 2), see :func:`per_particle_to_collisions`)
+    or ``"time"`` (simulation time; the run stops exactly at it).
+    """
+
+    unit: str = "time"
+    _owner = None
+
+    def next_target(self, sim):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def advance(self, sim):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # shared: an instant (index k) as an engine target
+    def _target(self, k, sim):
+        value = self._instant(k)
+        if value is None:
+            return None, None
+        if self.unit == "time":
+            return None, value
+        if self.unit == "collisions":
+            return int(value), None
+        return per_particle_to_collisions(value, sim.n), None
+
+    def _reached(self, k, sim) -> bool:
+        nc, nt = self._target(k, sim)
+        if nc is None and nt is None:
+            return False
+        return (nc is not None and sim.collisions >= nc) or (nt is not None and sim.time >= nt)
+
+    def _instant(self, k):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class Every(Trigger):
+    """Periodic instants ``start + k * interval``, k = 0, 1, 2, ... (computed by multiplication,
+    so long runs do not drift).
+
+    Give exactly one of
+
+    - ``collisions``: a positive integer number of pair collisions;
+    - ``per_particle``: collisions per particle Δc > 0 (c = 2C/N; an instant c is sampled at the
+      collision count ceil(c N / 2); instants that map to an already sampled count are skipped);
+    - ``time``: a simulation-time interval Δt > 0 (samples land exactly on the instants).
+
+    ``start`` is the first instant, absolute, in the same unit (an int for ``collisions``).
+    By default it is the simulation's value when the trigger is first asked (at the start of the
+    first run after ``attach``), so the initial state is the first sample.
+    """
+
+    def __init__(self, collisions=None, per_particle=None, time=None, start=None):
+        given = [(u, x) for u, x in zip(_UNITS, (collisions, per_particle, time)) if x is not None]
+        if len(given) != 1:
+            raise InvalidParameterError(
+                "Every needs exactly one of collisions=, per_particle= or time=, got "
+                f"{[u for u, _ in given] or 'none'}"
+            )
+        self.unit, x = given[0]
+        if self.unit == "collisions":
+            self.interval = _positive_int(x, "collisions")
+        else:
+            self.interval = _positive_number(x, self.unit)
+        if start is not None:
+            if self.unit == "collisions":
+                if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or start < 0:
+                    raise InvalidParameterError(
+                        f"start must be a non-negative integer collision count, got {start!r}")
+                start = int(start)
+            else:
+                try:
+                    start = float(start)
+                except (TypeError, ValueError):
+                    raise InvalidParameterError(f"start must be a number, got {start!r}") from None
+                if not (start >= 0 and math.isfinite(start)):
+                    raise InvalidParameterError(f"start must be finite and >= 0, got {start!r}")
+        self.start = start
+        self._k = None  # index of the next instant; None until bound to a simulation
+
+    def _instant(self, k):
+        return self.start + k * self.interval
+
+    def _bind(self, sim):
+        if self.start is None:
+            self.start = _current(sim, self.unit)
+        self._k = 0
+        self._skip_reached(sim, strictly_before=True)
+
+    def _skip_reached(self, sim, strictly_before=False):
+        """Move k to the first instant not yet reached (with ``strictly_before``: not yet passed,
+        i.e. an instant equal to the present state stays due)."""
+        now = _current(sim, self.unit)
+        # jump close, then step exactly (the unit conversion is not linear for per_particle)
+        guess = int(math.floor((now - self.start) / self.interval)) - 1
+        self._k = max(self._k, guess, 0)
+        if strictly_before:
+            while self._passed(self._k, sim):
+                self._k += 1
+        else:
+            while self._reached(self._k, sim):
+                self._k += 1
+
+    def _passed(self, k, sim) -> bool:
+        nc, nt = self._target(k, sim)
+        return (nc is not None and sim.collisions > nc) or (nt is not None and sim.time > nt)
+
+    def next_target(self, sim):
+        """The next instant as ``(collisions, None)`` or ``(None, time)``, both absolute."""
+        if self._k is None:
+            self._bind(sim)
+        return self._target(self._k, sim)
+
+    def advance(self, sim):
+        """Move past every instant the simulation has reached (called after a sample)."""
+        if self._k is None:
+            self._bind(sim)
+        self._skip_reached(sim)
+
+    def __repr__(self):
+        return f"Every({self.unit}={self.interval!r}, start={self.start!r})"
+
+
+class LogSpaced(Trigger):
+    """``count`` logarithmically spaced instants ``origin + first × (last/first)^(k/(count−1))``.
+
+    ``first`` and ``last`` (0 < first <= last) are in ``unit``: ``"time"`` (default),
+    ``"per_particle"`` (collisions per particle c = 2C/N, sampled at ceil(c N / 2) collisions) or
+    ``"collisions"`` (rounded to the nearest integer). ``origin`` (default 0) shifts all
+    instants, e.g. to the time at which an equilibrated measurement starts. Instants that fall on
+    the same collision count are sampled once, so fewer than ``count`` samples may result for
+    collision units. The endpoints are exact. After the last instant the trigger is exhausted.
+    """
+
+    def __init__(self, first, last, count, unit="time", origin=0.0):
+        if unit not in _UNITS:
+            raise InvalidParameterError(f"unit must be one of {_UNITS}, got {unit!r}")
+        self.unit = unit
+        first = _positive_number(first, "first")
+        last = _positive_number(last, "last")
+        if last < first:
+            raise InvalidParameterError(f"last ({last}) must be >= first ({first})")
+        count = _positive_int(count, "count")
+        if count == 1 and last != first:
+            raise InvalidParameterError("count=1 needs first == last")
+        try:
+            origin = float(origin)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"origin must be a number, got {origin!r}") from None
+        if not (origin >= 0 and math.isfinite(origin)):
+            raise InvalidParameterError(f"origin must be finite and >= 0, got {origin!r}")
+        self.first, self.last, self.count, self.origin = first, last, count, origin
+        values = origin + np.geomspace(first, last, count)
+        values[0], values[-1] = origin + first, origin + last
+        if unit == "collisions":
+            values = np.unique(np.rint(values).astype(np.int64))
+        self.instants = values
+        self._k = None
+
+    def _instant(self, k):
+        if k >= len(self.instants):
+            return None
+        v = self.instants[k]
+        return int(v) if self.unit == "collisions" else float(v)
+
+    def _bind(self, sim):
+        self._k = 0
+        while self._k < len(self.instants):
+            nc, nt = self._target(self._k, sim)
+            if (nc is not None and sim.collisions > nc) or (nt is not None and sim.time > nt):
+                self._k += 1
+            else:
+                break
+
+    def next_target(self, sim):
+        """The next instant as ``(collisions, None)`` or ``(None, time)``; ``(None, None)`` when
+        exhausted."""
+        if self._k is None:
+            self._bind(sim)
+        return self._target(self._k, sim)
+
+    def advance(self, sim):
+        """Move past every instant the simulation has reached."""
+        if self._k is None:
+            self._bind(sim)
+        while self._k < len(self.instants) and self._reached(self._k, sim):
+            self._k += 1
+
+    def __repr__(self):
+        return (f"LogSpaced({self.first!r}, {self.last!r}, {self.count!r}, unit={self.unit!r}, "
+                f"origin={self.origin!r})")
+
+
+# ---------------------------------------------------------------------------------- observers
+class Observer:
+    """Base class: records something at the instants of its ``trigger``.
+
+    Implements the protocol of :meth:`edmd.Simulation.attach`: ``next_trigger(sim)`` returns
+    the trigger's next absolute ``(collisions, time)``, and ``obs(sim)`` notes ``sim.time`` and
+    ``sim.collisions``, calls :meth:`record` and advances the trigger. Subclasses implement
+    ``record(sim)``; it must only read from the simulation (``sim.velocities``, ``sim.state``,
+    ``sim.positions_now()``, counters), never write to it.
+
+    ``times`` (float64) and ``collision_counts`` (int64) hold the instants of all samples.
+    """
+
+    def __init__(self, trigger: Trigger):
+        if not (hasattr(trigger, "next_target") and hasattr(trigger, "advance")):
+            raise InvalidParameterError(
+                f"an observer needs a trigger (edmd.observe.Every or LogSpaced), got {trigger!r}")
+        if getattr(trigger, "_owner", None) is not None:
+            raise InvalidParameterError(
+                "this trigger already belongs to another observer; a trigger keeps its own "
+                "position in the schedule, so give each observer a new one")
+        trigger._owner = self
+        self.trigger = trigger
+        self._times: list[float] = []
+        self._colls: list[int] = []
+
+    def next_trigger(self, sim):
+        return self.trigger.next_target(sim)
+
+    def __call__(self, sim):
+        self.record(sim)
+        self._times.append(sim.time)
+        self._colls.append(sim.collisions)
+        self.trigger.advance(sim)
+
+    def record(self, sim):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    @property
+    def times(self) -> np.ndarray:
+        """Simulation time of each sample."""
+        return np.array(self._times, dtype=np.float64)
+
+    @property
+    def collision_counts(self) -> np.ndarray:
+        """Pair-collision count C of each sample."""
+        return np.array(self._colls, dtype=np.int64)
+
+    def __len__(self):
+        return len(self._times)
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.trigger!r}, samples={len(self)})"
+
+
+class ThermoLog(Observer):
+    """A table of thermodynamic read-outs, one row per sample.
+
+    Columns (all float64 except ``collisions``, int64):
+
+    - ``time``; ``collisions`` (pair collisions C); ``collisions_per_particle`` (c = 2C/N);
+    - ``temperature``: T = Σ m (v − V_cm)² / (d N), V_cm the centre-of-mass velocity (equal to
+      ``sim.state.temperature``);
+    - ``temperature_0``, ``temperature_1``, ...: per species s, T_s = Σ_{i∈s} m (v − V_cm)² /
+      (d N_s), relative to the *global* V_cm, so Σ N_s T_s = N T. Species are the distinct
+      (diameter, mass) pairs, sorted by diameter then mass; :attr:`species` describes them;
+    - ``kinetic_energy``: Σ m v² / 2 in the lab frame;
+    - ``pressure``: from the collisional virial over the interval since the previous sample,
+      P = (N T̄ + ΔW / (d Δt)) / V, ΔW = Σ σ_ij |Δp| over the interval's collisions, T̄ the mean
+      of T at the two ends of the interval (trapezoidal; exact in elastic runs where T is
+      constant, a good approximation for a cooling gas if the interval is short);
+    - ``compressibility``: Z = P V / (N T̄), with the same T̄;
+    - ``a2``: Sonine coefficient d/(d+2) ⟨u⁴⟩/⟨u²⟩² − 1 of the velocities u = v − V_cm over all
+      particles (meaningful for a single species);
+    - ``dissipated_energy``: kinetic energy lost in collisions since the start (true units);
+    - ``momentum_x``, ``momentum_y`` (, ``momentum_z``): total momentum Σ m v;
+    - ``collision_rate``: collisions per particle per unit time over the interval,
+      ω = 2 ΔC / (N Δt).
+
+    ``pressure``, ``compressibility`` and ``collision_rate`` are NaN on the first row (no interval)
+    and for a zero-length interval. The log keeps its previous sample between runs, so a later
+    run continues the table.
+    """
+
+    _HEAD = ("time", "collisions", "collisions_per_particle", "temperature")
+    _TAIL = ("kinetic_energy", "pressure", "compressibility", "a2", "dissipated_energy")
+
+    def __init__(self, trigger: Trigger):
+        super().__init__(trigger)
+        self._rows: list[tuple] = []
+        self._columns: list[str] | None = None
+        self.species: list[dict] = []
+        self._prev = None
+
+    def _setup(self, sim):
+        st = sim.state
+        self._n, self._dim = st.n, st.dim
+        self._mass = st.masses.copy()
+        self._msum = st.masses.sum()
+        self._volume = st.volume
+        pairs = np.column_stack([st.diameters, st.masses])
+        uniq, inverse, counts = np.unique(pairs, axis=0, return_inverse=True, return_counts=True)
+        self._species_of = inverse.reshape(-1)
+        self._species_n = counts
+        self.species = [{"index": s, "diameter": float(d), "mass": float(m), "count": int(c)}
+                        for s, ((d, m), c) in enumerate(zip(uniq, counts))]
+        comps = "xyz"[: self._dim]
+        self._columns = (list(self._HEAD) + [f"temperature_{s}" for s in range(len(uniq))]
+                         + list(self._TAIL) + [f"momentum_{c}" for c in comps]
+                         + ["collision_rate"])
+
+    def record(self, sim):
+        if self._columns is None:
+            self._setup(sim)
+        n, d, m = self._n, self._dim, self._mass
+        v = sim.velocities
+        # the same arithmetic as State.momentum / State.temperature, so the values agree exactly
+        p = (m[:, None] * v).sum(axis=0)
+        vcm = p / self._msum
+        u = v - vcm
+        e_rel = m[:, None] * u**2
+        temp = float(np.sum(e_rel) / (d * n))
+        per_particle = e_rel.sum(axis=1)
+        t_species = (np.bincount(self._species_of, weights=per_particle,
+                                 minlength=len(self._species_n)) / (d * self._species_n))
+        ke = float(0.5 * np.sum(m[:, None] * v**2))
+        u2 = np.sum(u**2, axis=1)
+        mean_u2 = u2.mean()
+        a2 = float(d / (d + 2) * np.mean(u2**2) / mean_u2**2 - 1.0) if mean_u2 > 0 else math.nan
+        time, coll, virial = sim.time, sim.collisions, sim.virial_sum
+        pressure = z = rate = math.nan
+        if self._prev is not None:
+            t0, c0, w0, temp0 = self._prev
+            dt = time - t0
+            if dt > 0:
+                t_mean = 0.5 * (temp0 + temp)
+                pressure = (n * t_mean + (virial - w0) / (d * dt)) / self._volume
+                z = pressure * self._volume / (n * t_mean) if t_mean > 0 else math.nan
+                rate = 2.0 * (coll - c0) / (n * dt)
+        self._prev = (time, coll, virial, temp)
+        self._rows.append((time, coll, 2.0 * coll / n, temp, *map(float, t_species), ke,
+                           pressure, z, a2, sim.dissipated_energy, *map(float, p), rate))
+
+    # -------------------------------------------------------------- export
+    @property
+    def columns(self) -> list[str]:
+        """Column names (empty before the first sample)."""
+        return list(self._columns or [])
+
+    def _dtype(self):
+        return np.dtype([(c, np.int64 if c == "collisions" else np.float64) for c in self.columns])
+
+    def to_records(self) -> np.recarray:
+        """The table as a NumPy record array (``rec["temperature"]`` or ``rec.temperature``)."""
+        return np.rec.array(np.array(self._rows, dtype=self._dtype()))
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        """One column as an array."""
+        if column not in self.columns:
+            raise KeyError(f"no column {column!r}; columns are {self.columns}")
+        return np.asarray(self.to_records()[column])
+
+    def to_pandas(self):
+        """The table as a pandas DataFrame (needs pandas); ``df.attrs["species"]`` describes the
+        species of the ``temperature_s`` columns."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError(
+                "ThermoLog.to_pandas needs pandas, which is not installed: `pip install pandas`, "
+                "or use ThermoLog.to_records() / ThermoLog.to_csv(), which need only NumPy"
+            ) from None
+        df = pd.DataFrame.from_records(np.array(self._rows, dtype=self._dtype()))
+        df.attrs["species"] = [dict(s) for s in self.species]
+        return df
+
+    def to_csv(self, path) -> None:
+        """Write the table as comma-separated values with one header line of column names.
+
+        Floats are written with ``repr`` (shortest exact form; NaN as ``nan``), so
+        :meth:`read_csv` gives back exactly the values of :meth:`to_records`.
+        """
+        with open(os.fspath(path), "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(self.columns)
+            for row in self._rows:
+                w.writerow([repr(x) if isinstance(x, float) else str(x) for x in row])
+
+    @staticmethod
+    def read_csv(path) -> np.recarray:
+        """Read a file written by :meth:`to_csv` into a record array (``collisions`` as int64)."""
+        with open(os.fspath(path), newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows:
+            raise InvalidParameterError(f"{path} is empty: not a ThermoLog CSV file")
+        header, body = rows[0], rows[1:]
+        dtype = np.dtype([(c, np.int64 if c == "collisions" else np.float64) for c in header])
+        conv = [int if c == "collisions" else float for c in header]
+        data = [tuple(f(x) for f, x in zip(conv, r)) for r in body]
+        return np.rec.array(np.array(data, dtype=dtype))
+
+
+class VelocitySampler(Observer):
+    """Velocities (true units, float64) of all particles or of chosen ones at each sample.
+
+    ``particles``: None (all), an index array, or a boolean mask of length N. ``velocities`` is
+    an array of shape (samples, n_chosen, d); ``times`` the sample times.
+    """
+
+    def __init__(self, trigger: Trigger, particles=None):
+        super().__init__(trigger)
+        self._select = None if particles is None else np.asarray(particles)
+        self._index = None
+        self._data: list[np.ndarray] = []
+        self._shape = None
+
+    def _resolve(self, sim):
+        n = sim.n
+        sel = self._select
+        if sel is None:
+            self._index = slice(None)
+            self._shape = (n, sim.dim)
+            return
+        if sel.dtype == bool:
+            if sel.shape != (n,):
+                raise InvalidParameterError(
+                    f"a boolean particle mask needs shape ({n},), got {sel.shape}")
+            idx = np.flatnonzero(sel)
+        else:
+            if sel.ndim != 1 or not np.issubdtype(sel.dtype, np.integer):
+                raise InvalidParameterError("particles must be a 1-D integer index array or a mask")
+            if sel.size and (sel.min() < -n or sel.max() >= n):
+                raise InvalidParameterError(f"particle indices must lie in [0, {n}), got {sel}")
+            idx = sel.astype(np.int64) % n
+        self._index = idx
+        self._shape = (idx.size, sim.dim)
+
+    def record(self, sim):
+        if self._shape is None:
+            self._resolve(sim)
+        v = sim.velocities  # a new array
+        self._data.append(np.array(v[self._index], dtype=np.float64))
+
+    @property
+    def particles(self) -> np.ndarray | None:
+        """The indices of the sampled particles (None before the first sample if all)."""
+        if isinstance(self._index, slice):
+            return np.arange(self._shape[0])
+        return None if self._index is None else self._index.copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(samples, n_chosen, d) float64."""
+        if not self._data:
+            return np.zeros((0,) + (self._shape or (0, 0)))
+        return np.stack(self._data)
+
+
+class PositionSampler(Observer):
+    """Positions in [0, L) (per axis) and periodic image counts of all particles at each sample.
+
+    ``dtype`` (default float64; float32 halves the memory) is the positions' storage type; a
+    float32 coordinate just below L may round to L. ``positions`` has shape (samples, N, d),
+    ``images`` (int64) the same; ``unwrapped()`` gives positions + images × box in float64, for
+    displacements and diffusion. ``box`` is the box lengths.
+    """
+
+    def __init__(self, trigger: Trigger, dtype=np.float64):
+        super().__init__(trigger)
+        self.dtype = np.dtype(dtype)
+        if self.dtype.kind != "f":
+            raise InvalidParameterError(f"dtype must be a floating type, got {self.dtype}")
+        self._pos: list[np.ndarray] = []
+        self._img: list[np.ndarray] = []
+        self.box = None
+
+    def record(self, sim):
+        st = sim.state
+        if self.box is None:
+            self.box = st.box.copy()
+        self._pos.append(st.positions.astype(self.dtype, copy=True))
+        self._img.append(st.images.copy())
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(samples, N, d) wrapped positions, in ``dtype``."""
+        return np.stack(self._pos) if self._pos else np.zeros((0, 0, 0), self.dtype)
+
+    @property
+    def images(self) -> np.ndarray:
+        """(samples, N, d) int64 periodic image counts."""
+        return np.stack(self._img) if self._img else np.zeros((0, 0, 0), np.int64)
+
+    def unwrapped(self) -> np.ndarray:
+        """(samples, N, d) float64 positions + images × box."""
+        if not self._pos:
+            return np.zeros((0, 0, 0))
+        return self.positions.astype(np.float64) + self.images * self.box
+
+
+class SubBoxCounter(Observer):
+    """Numbers of particles inside square (2D) or cubic (3D) sub-boxes at each sample.
+
+    ``sides``: the sub-box side lengths (each 0 < ℓ <= the smallest box length); ``center``: the
+    common centre of the sub-boxes (default the box centre L/2). A particle is counted in a
+    sub-box of side ℓ if every component of the minimum-image distance of its centre from the
+    sub-box centre is less than ℓ/2 (the box is periodic, so a sub-box may wrap around).
+
+    ``counts`` is an int64 array (samples, len(sides)); ``fractions`` the volume fractions
+    f = ℓ^d / V. For number fluctuations compare var(N_ℓ)/⟨N_ℓ⟩/(1 − f) with S(0).
+    """
+
+    def __init__(self, trigger: Trigger, sides, center=None):
+        super().__init__(trigger)
+        s = np.atleast_1d(np.asarray(sides, dtype=np.float64))
+        if s.ndim != 1 or s.size == 0 or not np.all(np.isfinite(s)) or np.any(s <= 0):
+            raise InvalidParameterError(f"sides must be positive finite lengths, got {sides!r}")
+        self.sides = s
+        self.center = None if center is None else np.asarray(center, dtype=np.float64)
+        self.box = None
+        self._counts: list[np.ndarray] = []
+
+    def _setup(self, sim):
+        box = sim.state.box.copy()
+        if np.any(self.sides > box.min()):
+            raise InvalidParameterError(
+                f"sub-box sides {self.sides.tolist()} must not exceed the smallest box length "
+                f"{box.min()}")
+        if self.center is None:
+            self.center = box / 2.0
+        elif self.center.shape != box.shape or not np.all(np.isfinite(self.center)):
+            raise InvalidParameterError(
+                f"center must have {box.size} finite coordinates, got {self.center.tolist()}")
+        self.box = box
+
+    def record(self, sim):
+        if self.box is None:
+            self._setup(sim)
+        dx = sim.positions_now() - self.center
+        dx -= self.box * np.round(dx / self.box)
+        dist = np.sort(np.abs(dx).max(axis=1))  # Chebyshev distance from the centre
+        self._counts.append(np.searchsorted(dist, self.sides / 2.0, side="left").astype(np.int64))
+
+    @property
+    def counts(self) -> np.ndarray:
+        """(samples, len(sides)) int64 particle counts."""
+        if not self._counts:
+            return np.zeros((0, self.sides.size), np.int64)
+        return np.stack(self._counts)
+
+    @property
+    def fractions(self) -> np.ndarray | None:
+        """Volume fraction ℓ^d / V of each sub-box (None before the first sample)."""
+        if self.box is None:
+            return None
+        return self.sides ** self.box.size / float(np.prod(self.box))
