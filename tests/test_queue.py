@@ -1,4 +1,4 @@
-"""The indexed heap against a sorted reference."""
+"""The indexed 4-ary heap against a sorted reference."""
 
 import numpy as np
 from hypothesis import given, settings, strategies as st
@@ -6,11 +6,12 @@ from hypothesis import given, settings, strategies as st
 from edmd.engine.queue import heap_build, heap_update
 
 
-def check_heap(heap, hpos, key):
+def check_heap(heap, hpos, hkey, key):
     n = heap.shape[0]
     assert np.array_equal(hpos[heap], np.arange(n))
+    assert np.array_equal(hkey, key[heap])  # inline keys mirror the particles' keys
     for p in range(1, n):
-        assert key[heap[(p - 1) // 2]] <= key[heap[p]]
+        assert hkey[(p - 1) // 4] <= hkey[p]
 
 
 @settings(max_examples=60, deadline=None)
@@ -22,20 +23,21 @@ def test_heap_matches_sorted_reference(keys, updates):
     n = key.shape[0]
     heap = np.zeros(n, np.int64)
     hpos = np.zeros(n, np.int64)
-    heap_build(heap, hpos, key)
-    check_heap(heap, hpos, key)
+    hkey = np.zeros(n)
+    heap_build(heap, hpos, hkey, key)
+    check_heap(heap, hpos, hkey, key)
     for i, value in updates:
         i %= n
         key[i] = value
-        heap_update(i, heap, hpos, key)
-        check_heap(heap, hpos, key)
-        assert key[heap[0]] == np.min(key)
-    # popping in order (setting the minimum to inf) yields the sorted keys
+        heap_update(i, value, heap, hpos, hkey)
+        check_heap(heap, hpos, hkey, key)
+        assert hkey[0] == np.min(key)
+    # popping in order (giving the minimum an infinite key) yields the sorted keys
     expected = sorted(key.tolist())
     out = []
     for _ in range(n):
         i = heap[0]
-        out.append(key[i])
+        out.append(hkey[0])
         key[i] = np.inf
-        heap_update(i, heap, hpos, key)
+        heap_update(i, np.inf, heap, hpos, hkey)
     assert out == expected

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import restitution as _restitution
 from .engine import loop as _loop
+from .engine import layout as _L
 from .engine.cells import grid_shape
 from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterError,
                      SimulationError)
@@ -34,9 +35,9 @@ CHUNK = 1 << 20
 
 _NO_LIMIT = np.iinfo(np.int64).max
 
-_ARRAYS = ("r", "v", "tl", "ncoll", "tlast", "burst", "images", "cellc", "head", "nxt", "prv",
-           "box", "ncell", "cellw", "diam", "mass", "params", "evt", "evp", "evc", "heap",
-           "hpos", "fs", "ist")
+_ARRAYS = ("order", "P", "ncoll", "tlast", "burst", "images", "cellc", "head", "nxt", "prv",
+           "box", "ncell", "cellw", "mass", "params", "evt", "evp", "evc", "heap",
+           "hpos", "hkey", "fs", "ist")
 
 
 @dataclass
@@ -49,6 +50,19 @@ class Counters:
     stale: int
     rescales: int
     rebases: int
+
+
+def spatial_order(positions, cellw, ncell) -> np.ndarray:
+    """Particle indices sorted along a Morton (Z-order) curve through their cells."""
+    cells = np.minimum((positions // cellw).astype(np.int64), ncell - 1)
+    cells = np.maximum(cells, 0)
+    key = np.zeros(positions.shape[0], np.int64)
+    dim = positions.shape[1]
+    bits = int(np.ceil(np.log2(max(int(ncell.max()), 2))))
+    for b in range(bits):
+        for k in range(dim):
+            key |= ((cells[:, k] >> b) & 1) << (b * dim + k)
+    return np.argsort(key, kind="stable")
 
 
 def _nonneg_int(x, name):
@@ -101,29 +115,37 @@ class Simulation:
         kind, params = self.model.lower()
         self._kind = int(kind)
         a = {}
-        a["r"] = state.positions.copy()
-        a["v"] = state.velocities.copy()
-        a["tl"] = np.zeros(n)
+        ncell, cellw = grid_shape(state.box, float(state.diameters.max()))
+        # Engine particle k is the user's particle order[k]: particles are stored in a
+        # space-filling (Morton) order of their cells, so that neighbours in space are
+        # neighbours in memory. Every read-out maps back to the user's order.
+        order = spatial_order(state.positions, cellw, ncell)
+        a["order"] = order
+        P = np.zeros((n, _L.WIDTH))
+        P[:, _L.X:_L.X + dim] = state.positions[order]
+        P[:, _L.V:_L.V + dim] = state.velocities[order]
+        P[:, _L.D] = state.diameters[order]
+        a["P"] = P
         a["ncoll"] = np.zeros(n, np.int64)
         a["tlast"] = np.full(n, -np.inf)
         a["burst"] = np.zeros(n, np.int64)
-        a["images"] = state.images.copy()
+        a["images"] = state.images[order]
         a["box"] = state.box.copy()
-        a["ncell"], a["cellw"] = grid_shape(state.box, float(state.diameters.max()))
+        a["ncell"], a["cellw"] = ncell, cellw
         if np.any(a["ncell"] < 3):
             raise InvalidParameterError("the box needs at least 3 cells per axis")  # State checks this
         a["cellc"] = np.zeros((n, dim), np.int64)
         a["head"] = np.full(int(np.prod(a["ncell"])), -1, np.int64)
         a["nxt"] = np.full(n, -1, np.int64)
         a["prv"] = np.full(n, -1, np.int64)
-        a["diam"] = state.diameters.copy()
-        a["mass"] = state.masses.copy()
+        a["mass"] = state.masses[order]
         a["params"] = np.asarray(params, np.float64)
         a["evt"] = np.zeros(n)
         a["evp"] = np.zeros(n, np.int64)
         a["evc"] = np.zeros(n, np.int64)
         a["heap"] = np.zeros(n, np.int64)
         a["hpos"] = np.zeros(n, np.int64)
+        a["hkey"] = np.zeros(n)
         fs = np.zeros(_loop.N_FS)
         fs[_loop.SCALE] = 1.0
         fs[_loop.ENERGY] = state.kinetic_energy
@@ -132,9 +154,9 @@ class Simulation:
         a["fs"] = fs
         a["ist"] = np.zeros(_loop.N_IST, np.int64)
         self._a = a
-        _loop.initialize(a["r"], a["v"], a["tl"], a["ncoll"], a["cellc"], a["head"], a["nxt"],
-                         a["prv"], a["box"], a["ncell"], a["cellw"], a["diam"], a["evt"],
-                         a["evp"], a["evc"], a["heap"], a["hpos"])
+        _loop.initialize(a["P"], a["ncoll"], a["cellc"], a["head"], a["nxt"], a["prv"],
+                         a["box"], a["ncell"], a["cellw"], a["evt"], a["evp"], a["evc"],
+                         a["heap"], a["hpos"], a["hkey"])
         self.observers = []
 
     # ------------------------------------------------------------------ running
@@ -206,10 +228,10 @@ class Simulation:
         a = self._a
         target = min(stop_c, self.collisions + CHUNK)
         code = _loop.run_loop(
-            a["r"], a["v"], a["tl"], a["ncoll"], a["tlast"], a["burst"], a["images"],
+            a["P"], a["ncoll"], a["tlast"], a["burst"], a["images"],
             a["cellc"], a["head"], a["nxt"], a["prv"], a["box"], a["ncell"], a["cellw"],
-            a["diam"], a["mass"], self._kind, a["params"], a["evt"], a["evp"], a["evc"],
-            a["heap"], a["hpos"], a["fs"], a["ist"], target, stop_t, self.rebase_every,
+            a["mass"], self._kind, a["params"], a["evt"], a["evp"], a["evc"],
+            a["heap"], a["hpos"], a["hkey"], a["fs"], a["ist"], target, stop_t, self.rebase_every,
             self.rescale_every, self.rescale_temperature, self.collapse_collisions,
             self.collapse_rel_dt, self.idle_limit if stop_c < _NO_LIMIT else 0)
         if code == _loop.STOP_IDLE:
@@ -246,11 +268,11 @@ class Simulation:
     # ------------------------------------------------------------------ read-outs
     @property
     def n(self) -> int:
-        return self._a["r"].shape[0]
+        return self._a["P"].shape[0]
 
     @property
     def dim(self) -> int:
-        return self._a["r"].shape[1]
+        return self._a["box"].shape[0]
 
     @property
     def time(self) -> float:
@@ -291,27 +313,33 @@ class Simulation:
 
     @property
     def particle_collisions(self) -> np.ndarray:
-        """Collisions each particle took part in (a copy)."""
-        return self._a["ncoll"].copy()
+        """Collisions each particle took part in (user's particle order)."""
+        return self._user_order(self._a["ncoll"])
+
+    def _user_order(self, engine_array: np.ndarray) -> np.ndarray:
+        out = np.empty_like(engine_array)
+        out[self._a["order"]] = engine_array
+        return out
 
     def positions_now(self) -> np.ndarray:
-        """Positions synchronised to ``self.time``, wrapped into [0, L) (a new array)."""
-        a = self._a
-        dt = a["fs"][_loop.T_NOW] - a["tl"]
-        return a["r"] + a["v"] * dt[:, None]
+        """Positions synchronised to ``self.time`` (user's order; up to round-off in [0, L),
+        ``state`` wraps them exactly)."""
+        P, d = self._a["P"], self.dim
+        dt = self._a["fs"][_loop.T_NOW] - P[:, _L.T]
+        return self._user_order(P[:, _L.X:_L.X + d] + P[:, _L.V:_L.V + d] * dt[:, None])
 
     @property
     def state(self) -> State:
         """A copy of the system synchronised to ``self.time`` (true velocities)."""
         a = self._a
-        r = self.positions_now()
-        return State(r, a["v"] / a["fs"][_loop.SCALE], a["box"], a["diam"], a["mass"],
-                     images=a["images"], check_overlaps=False)
+        return State(self.positions_now(), self.velocities, a["box"],
+                     self._user_order(a["P"][:, _L.D]), self._user_order(a["mass"]),
+                     images=self._user_order(a["images"]), check_overlaps=False)
 
     @property
     def velocities(self) -> np.ndarray:
-        """True velocities (a copy); cheaper than ``state`` when positions are not needed."""
-        return self._a["v"] / self._a["fs"][_loop.SCALE]
+        """True velocities (user's order, a new array); cheaper than ``state``."""
+        return self._user_order(self._a["P"][:, _L.V:_L.V + self.dim] / self._a["fs"][_loop.SCALE])
 
     # ------------------------------------------------------------------ checkpoints
     def _meta(self) -> dict:
@@ -381,15 +409,15 @@ class Simulation:
         n, dim = int(meta["n"]), int(meta["dim"])
         ncells = int(np.prod(data["ncell"])) if data["ncell"].shape == (dim,) else -1
         expect = {
-            "r": ((n, dim), np.float64), "v": ((n, dim), np.float64), "tl": ((n,), np.float64),
+            "P": ((n, _L.WIDTH), np.float64), "order": ((n,), np.int64),
             "ncoll": ((n,), np.int64), "tlast": ((n,), np.float64), "burst": ((n,), np.int64),
             "images": ((n, dim), np.int64), "cellc": ((n, dim), np.int64),
             "head": ((ncells,), np.int64), "nxt": ((n,), np.int64), "prv": ((n,), np.int64),
             "box": ((dim,), np.float64), "ncell": ((dim,), np.int64),
-            "cellw": ((dim,), np.float64), "diam": ((n,), np.float64),
+            "cellw": ((dim,), np.float64),
             "mass": ((n,), np.float64), "params": ((3,), np.float64),
             "evt": ((n,), np.float64), "evp": ((n,), np.int64), "evc": ((n,), np.int64),
-            "heap": ((n,), np.int64), "hpos": ((n,), np.int64),
+            "heap": ((n,), np.int64), "hpos": ((n,), np.int64), "hkey": ((n,), np.float64),
             "fs": ((_loop.N_FS,), np.float64), "ist": ((_loop.N_IST,), np.int64),
         }
         for k, (shape, dtype) in expect.items():

@@ -9,6 +9,8 @@ cell until its cell-crossing event, so the cell a particle is listed in is alway
 import numpy as np
 from numba import njit
 
+from .layout import V, X
+
 INF = np.inf
 
 
@@ -35,10 +37,10 @@ def linear_index(cellc, i, ncell):
 
 
 @njit(cache=True)
-def cell_of(x, cellw, ncell, out, i):
-    """Store in out[i] the cell coordinates of the point x (clamped into the grid)."""
+def cell_of(P, i, cellw, ncell, out):
+    """Store in out[i] the cell coordinates of particle i's position (clamped into the grid)."""
     for k in range(ncell.shape[0]):
-        ck = int(np.floor(x[k] / cellw[k]))
+        ck = int(np.floor(P[i, X + k] / cellw[k]))
         if ck < 0:
             ck = 0
         if ck >= ncell[k]:
@@ -71,29 +73,29 @@ def cell_remove(i, c, head, nxt, prv):
 
 
 @njit(cache=True)
-def build_cells(r, cellc, head, nxt, prv, cellw, ncell):
+def build_cells(P, cellc, head, nxt, prv, cellw, ncell):
     head[:] = -1
-    for i in range(r.shape[0]):
-        cell_of(r[i], cellw, ncell, cellc, i)
+    for i in range(P.shape[0]):
+        cell_of(P, i, cellw, ncell, cellc)
         cell_insert(i, linear_index(cellc, i, ncell), head, nxt, prv)
 
 
 @njit(cache=True)
-def crossing_time(r, v, cellc, i, cellw):
-    """Time until particle i (position r[i] at its own clock) leaves its cell, and the wall code.
+def crossing_time(P, cellc, i, cellw):
+    """Time until particle i (position at its own clock) leaves its cell, and the wall code.
 
     Wall code w = 2k + 1 for the upper wall of axis k, 2k for the lower one; -1 if never.
     A particle found (by round-off) already past its wall crosses at once.
     """
     best = INF
     code = -1
-    for k in range(r.shape[1]):
-        vk = v[i, k]
+    for k in range(cellw.shape[0]):
+        vk = P[i, V + k]
         if vk > 0.0:
-            t = ((cellc[i, k] + 1) * cellw[k] - r[i, k]) / vk
+            t = ((cellc[i, k] + 1) * cellw[k] - P[i, X + k]) / vk
             w = 2 * k + 1
         elif vk < 0.0:
-            t = (cellc[i, k] * cellw[k] - r[i, k]) / vk
+            t = (cellc[i, k] * cellw[k] - P[i, X + k]) / vk
             w = 2 * k
         else:
             continue

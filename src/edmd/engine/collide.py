@@ -8,6 +8,8 @@ v₁' = v₁ − J/m₁ ê, v₂' = v₂ + J/m₂ ê. Momentum is conserved exac
 import numpy as np
 from numba import njit
 
+from .layout import D, V, X
+
 # Same codes and coefficients as edmd.restitution (kept literal: compiled code cannot import
 # Python globals safely into a cache, and a test checks they agree).
 KIND_CONSTANT = 0
@@ -34,7 +36,7 @@ def restitution_of(kind, params, impact_speed, since_1, since_2):
 
 
 @njit(cache=True)
-def collide(i, j, r, v, box, diam, mass, kind, params, inv_scale, since_i, since_j, out):
+def collide(i, j, P, box, mass, kind, params, inv_scale, since_i, since_j, out):
     """Apply the collision of i and j, both synchronised to the same time.
 
     ``inv_scale`` = 1/S converts engine velocities to true ones (S is the cumulative velocity
@@ -42,26 +44,23 @@ def collide(i, j, r, v, box, diam, mass, kind, params, inv_scale, since_i, since
     σ_ij |J| and [1] energy lost, both in true units. Returns False (and changes nothing) when the
     pair is not approaching, which only round-off can cause.
     """
-    dim = r.shape[1]
-    d2 = 0.0
-    g = 0.0
+    dim = box.shape[0]
     # the pair is in contact, so the minimum image is the one that touches
-    e0 = r[i, 0] - r[j, 0]
+    e0 = P[i, X] - P[j, X]
     e0 -= box[0] * np.round(e0 / box[0])
-    e1 = r[i, 1] - r[j, 1]
+    e1 = P[i, X + 1] - P[j, X + 1]
     e1 -= box[1] * np.round(e1 / box[1])
     e2 = 0.0
     if dim == 3:
-        e2 = r[i, 2] - r[j, 2]
+        e2 = P[i, X + 2] - P[j, X + 2]
         e2 -= box[2] * np.round(e2 / box[2])
-    d2 = e0 * e0 + e1 * e1 + e2 * e2
-    inv = 1.0 / np.sqrt(d2)
+    inv = 1.0 / np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     e0 *= inv
     e1 *= inv
     e2 *= inv
-    g = (v[i, 0] - v[j, 0]) * e0 + (v[i, 1] - v[j, 1]) * e1
+    g = (P[i, V] - P[j, V]) * e0 + (P[i, V + 1] - P[j, V + 1]) * e1
     if dim == 3:
-        g += (v[i, 2] - v[j, 2]) * e2
+        g += (P[i, V + 2] - P[j, V + 2]) * e2
     if g >= 0.0:
         return False
     eps = restitution_of(kind, params, g * inv_scale, since_i, since_j)
@@ -71,13 +70,13 @@ def collide(i, j, r, v, box, diam, mass, kind, params, inv_scale, since_i, since
     J = (1.0 + eps) * mu * g
     ai = J / mi
     aj = J / mj
-    v[i, 0] -= ai * e0
-    v[i, 1] -= ai * e1
-    v[j, 0] += aj * e0
-    v[j, 1] += aj * e1
+    P[i, V] -= ai * e0
+    P[i, V + 1] -= ai * e1
+    P[j, V] += aj * e0
+    P[j, V + 1] += aj * e1
     if dim == 3:
-        v[i, 2] -= ai * e2
-        v[j, 2] += aj * e2
-    out[0] = 0.5 * (diam[i] + diam[j]) * (-J) * inv_scale
+        P[i, V + 2] -= ai * e2
+        P[j, V + 2] += aj * e2
+    out[0] = 0.5 * (P[i, D] + P[j, D]) * (-J) * inv_scale
     out[1] = 0.5 * (1.0 - eps * eps) * mu * g * g * inv_scale * inv_scale
     return True

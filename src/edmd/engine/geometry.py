@@ -1,6 +1,7 @@
 """Pair geometry: the stable collision time of two moving spheres.
 
-Convention: dr = r_i − r_j, dv = v_i − v_j at a common time; contact at |dr| = σ_ij.
+Convention: dr = r_i − r_j, dv = v_i − v_j at a common time; contact at |dr| = σ_ij. 2D pairs
+pass zero z components.
 """
 
 import numpy as np
@@ -9,8 +10,8 @@ from numba import njit
 INF = np.inf
 
 
-@njit(cache=True)
-def collision_time(dr, dv, sigma):
+@njit(cache=True, inline="always")
+def collision_time(dx, dy, dz, dvx, dvy, dvz, sigma):
     """Time from now until |dr + dv t| = sigma, or inf.
 
     Robust form (Bannerman, Strobl, Formella & Pöschel, Comp. Part. Mech. 1, 191 (2014)):
@@ -19,19 +20,13 @@ def collision_time(dr, dv, sigma):
     cancellation-free form c / (−b + √(b² − a c)). This is what makes grazing and touching
     pairs simply work instead of repeating the same collision.
     """
-    b = 0.0
-    dv2 = 0.0
-    dr2 = 0.0
-    for k in range(dr.shape[0]):
-        b += dr[k] * dv[k]
-        dv2 += dv[k] * dv[k]
-        dr2 += dr[k] * dr[k]
+    b = dx * dvx + dy * dvy + dz * dvz
     if b >= 0.0:
         return INF
-    c = dr2 - sigma * sigma
+    c = dx * dx + dy * dy + dz * dz - sigma * sigma
     if c <= 0.0:
         return 0.0
-    disc = b * b - dv2 * c
+    disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * c
     if disc < 0.0:
         return INF
     return c / (-b + np.sqrt(disc))

@@ -19,6 +19,7 @@ from numba import njit
 
 from .cells import build_cells, cell_insert, cell_remove, linear_index
 from .collide import collide
+from .layout import T, V, X
 from .predict import NO_EVENT, predict
 from .queue import heap_build, heap_update
 
@@ -36,40 +37,37 @@ STOP_IDLE = 5
 
 
 @njit(cache=True)
-def predict_all(t, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                evt, evp, evc, heap, hpos):
-    dim = r.shape[1]
-    dr = np.empty(dim)
-    dv = np.empty(dim)
-    for i in range(r.shape[0]):
-        predict(i, t, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                evt, evp, evc, dr, dv)
-    heap_build(heap, hpos, evt)
+def predict_all(t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc, heap, hpos,
+                hkey):
+    for i in range(P.shape[0]):
+        predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+    heap_build(heap, hpos, hkey, evt)
 
 
 @njit(cache=True)
-def initialize(r, v, tl, ncoll, cellc, head, nxt, prv, box, ncell, cellw, diam,
-               evt, evp, evc, heap, hpos):
+def initialize(P, ncoll, cellc, head, nxt, prv, box, ncell, cellw, evt, evp, evc, heap, hpos,
+               hkey):
     """Cells and the first event of every particle, all clocks at engine time 0."""
-    tl[:] = 0.0
-    build_cells(r, cellc, head, nxt, prv, cellw, ncell)
-    predict_all(0.0, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                evt, evp, evc, heap, hpos)
+    P[:, T] = 0.0
+    build_cells(P, cellc, head, nxt, prv, cellw, ncell)
+    predict_all(0.0, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc, heap, hpos,
+                hkey)
 
 
 @njit(cache=True)
-def rebase(t, r, v, tl, evt, fs, ist):
+def rebase(t, P, dim, evt, hkey, fs, ist):
     """Move every particle to engine time t and make t the new time origin.
 
     Keeps clocks small so that positions keep full precision over long runs. Event times shift
     by the same amount, so the heap order (non-strict) survives and nothing is re-predicted.
     """
-    n, dim = r.shape
-    for i in range(n):
-        dt = t - tl[i]
+    for p in range(hkey.shape[0]):
+        hkey[p] -= t
+    for i in range(P.shape[0]):
+        dt = t - P[i, T]
         for k in range(dim):
-            r[i, k] += v[i, k] * dt
-        tl[i] = 0.0
+            P[i, X + k] += P[i, V + k] * dt
+        P[i, T] = 0.0
         evt[i] -= t
     fs[BASE] = fs[TRUE_NOW]
     fs[T_NOW] = 0.0
@@ -77,41 +75,41 @@ def rebase(t, r, v, tl, evt, fs, ist):
 
 
 @njit(cache=True)
-def rescale(target_temperature, mass, v, fs, ist):
+def rescale(target_temperature, mass, P, dim, fs, ist):
     """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``.
 
     S is multiplied by the factor, so true velocities (engine / S) and true time are unchanged
     by the operation itself. All particles must be synchronised (call :func:`rebase` first) and
     all events re-predicted afterwards.
     """
-    n, dim = v.shape
+    n = P.shape[0]
     mtot = fs[MASS]
     for k in range(dim):
         p = 0.0
         for i in range(n):
-            p += mass[i] * v[i, k]
+            p += mass[i] * P[i, V + k]
         vcm = p / mtot
         for i in range(n):
-            v[i, k] -= vcm
+            P[i, V + k] -= vcm
     e2 = 0.0
     for i in range(n):
         for k in range(dim):
-            e2 += mass[i] * v[i, k] * v[i, k]
+            e2 += mass[i] * P[i, V + k] * P[i, V + k]
     if e2 <= 0.0:
         return
     f = np.sqrt(target_temperature * dim * n / e2)
     for i in range(n):
         for k in range(dim):
-            v[i, k] *= f
+            P[i, V + k] *= f
     fs[SCALE] *= f
     fs[ENERGY] = 0.5 * e2 * f * f
     ist[RESCALES] += 1
 
 
 @njit(cache=True)
-def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
-             box, ncell, cellw, diam, mass, kind, params,
-             evt, evp, evc, heap, hpos, fs, ist,
+def run_loop(P, ncoll, tlast, burst, images, cellc, head, nxt, prv,
+             box, ncell, cellw, mass, kind, params,
+             evt, evp, evc, heap, hpos, hkey, fs, ist,
              stop_collisions, stop_time, rebase_every, rescale_every, rescale_temperature,
              collapse_collisions, collapse_rel_dt, idle_limit):
     """Process events until ``ist[COLLISIONS] == stop_collisions`` or true time would pass
@@ -127,15 +125,13 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
     More than ``idle_limit`` events (if > 0) without a collision stop it too: the particles then
     fly on for ever without meeting (e.g. a collapsed cluster moving rigidly).
     """
-    n, dim = r.shape
-    dr = np.empty(dim)
-    dv = np.empty(dim)
+    dim = box.shape[0]
     out = np.zeros(2)
     while True:
         if ist[COLLISIONS] >= stop_collisions:
             return STOP_COLLISIONS
         i = heap[0]
-        te = evt[i]
+        te = hkey[0]
         base = fs[BASE]
         scale = fs[SCALE]
         if te != te:
@@ -157,26 +153,25 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
             if evc[i] != ncoll[p]:
                 # the partner collided since this was predicted
                 ist[STALE] += 1
-                dt = te - tl[i]
+                dt = te - P[i, T]
                 for k in range(dim):
-                    r[i, k] += v[i, k] * dt
-                tl[i] = te
-                predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                        evt, evp, evc, dr, dv)
-                heap_update(i, heap, hpos, evt)
+                    P[i, X + k] += P[i, V + k] * dt
+                P[i, T] = te
+                predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+                heap_update(i, evt[i], heap, hpos, hkey)
                 continue
-            dti = te - tl[i]
-            dtp = te - tl[p]
+            dti = te - P[i, T]
+            dtp = te - P[p, T]
             for k in range(dim):
-                r[i, k] += v[i, k] * dti
-                r[p, k] += v[p, k] * dtp
-            tl[i] = te
-            tl[p] = te
+                P[i, X + k] += P[i, V + k] * dti
+                P[p, X + k] += P[p, V + k] * dtp
+            P[i, T] = te
+            P[p, T] = te
             now_true = base + scale * te
             inv_scale = 1.0 / scale
             since_i = now_true - tlast[i]
             since_p = now_true - tlast[p]
-            if collide(i, p, r, v, box, diam, mass, kind, params, inv_scale, since_i, since_p, out):
+            if collide(i, p, P, box, mass, kind, params, inv_scale, since_i, since_p, out):
                 ist[COLLISIONS] += 1
                 ist[IDLE] = 0
                 ncoll[i] += 1
@@ -202,58 +197,53 @@ def run_loop(r, v, tl, ncoll, tlast, burst, images, cellc, head, nxt, prv,
                     if burst[i] > collapse_collisions or burst[p] > collapse_collisions:
                         ist[BAD_I] = i
                         ist[BAD_J] = p
-                        predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
-                                diam, evt, evp, evc, dr, dv)
-                        heap_update(i, heap, hpos, evt)
-                        predict(p, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
-                                diam, evt, evp, evc, dr, dv)
-                        heap_update(p, heap, hpos, evt)
+                        predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+                        heap_update(i, evt[i], heap, hpos, hkey)
+                        predict(p, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+                        heap_update(p, evt[p], heap, hpos, hkey)
                         return STOP_COLLAPSE
                 nc = ist[COLLISIONS]
                 if rescale_every > 0 and nc % rescale_every == 0:
-                    rebase(te, r, v, tl, evt, fs, ist)
-                    rescale(rescale_temperature, mass, v, fs, ist)
-                    predict_all(0.0, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw,
-                                diam, evt, evp, evc, heap, hpos)
+                    rebase(te, P, dim, evt, hkey, fs, ist)
+                    rescale(rescale_temperature, mass, P, dim, fs, ist)
+                    predict_all(0.0, P, ncoll, cellc, head, nxt, box, ncell, cellw,
+                                evt, evp, evc, heap, hpos, hkey)
                     continue
                 if rebase_every > 0 and nc % rebase_every == 0:
-                    rebase(te, r, v, tl, evt, fs, ist)
+                    rebase(te, P, dim, evt, hkey, fs, ist)
                     te = 0.0
             else:
                 ist[STALE] += 1
-            predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                    evt, evp, evc, dr, dv)
-            heap_update(i, heap, hpos, evt)
-            predict(p, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                    evt, evp, evc, dr, dv)
-            heap_update(p, heap, hpos, evt)
+            predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+            heap_update(i, evt[i], heap, hpos, hkey)
+            predict(p, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+            heap_update(p, evt[p], heap, hpos, hkey)
         elif p == NO_EVENT:
             # cannot happen with te finite; keep the heap consistent anyway
             evt[i] = np.inf
-            heap_update(i, heap, hpos, evt)
+            heap_update(i, evt[i], heap, hpos, hkey)
         else:
             w = -1 - p
             k = w // 2
-            dt = te - tl[i]
+            dt = te - P[i, T]
             for a in range(dim):
-                r[i, a] += v[i, a] * dt
-            tl[i] = te
+                P[i, X + a] += P[i, V + a] * dt
+            P[i, T] = te
             cell_remove(i, linear_index(cellc, i, ncell), head, nxt, prv)
             if w % 2 == 1:
                 c = cellc[i, k] + 1
                 if c == ncell[k]:
                     c = 0
-                    r[i, k] -= box[k]
+                    P[i, X + k] -= box[k]
                     images[i, k] += 1
             else:
                 c = cellc[i, k] - 1
                 if c < 0:
                     c = ncell[k] - 1
-                    r[i, k] += box[k]
+                    P[i, X + k] += box[k]
                     images[i, k] -= 1
             cellc[i, k] = c
             cell_insert(i, linear_index(cellc, i, ncell), head, nxt, prv)
             ist[CROSSINGS] += 1
-            predict(i, te, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-                    evt, evp, evc, dr, dv)
-            heap_update(i, heap, hpos, evt)
+            predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
+            heap_update(i, evt[i], heap, hpos, hkey)

@@ -9,71 +9,87 @@ from numba import njit
 
 from .cells import crossing_time
 from .geometry import collision_time
+from .layout import D, T, V, X
 
 NO_EVENT = -1_000_000
 INF = np.inf
 
 
 @njit(cache=True)
-def predict(i, t, r, v, tl, ncoll, cellc, head, nxt, box, ncell, cellw, diam,
-            evt, evp, evc, dr, dv):
+def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc):
     """Store in (evt, evp, evc)[i] the earliest event of particle i after time t.
 
-    Particle i must be synchronised to t (``tl[i] == t``); every other particle j is taken at
+    Particle i must be synchronised to t (``P[i, T] == t``); every other particle j is taken at
     its own clock and moved along its straight line to t. A neighbour cell across the periodic
     boundary is seen through the image shift of the *cell offset*, not the minimum image, so
     that the pair is treated in the image in which it can meet while both stay in their cells.
+    Candidates later than the best event so far are rejected early (inside collision_time).
     """
-    dim = r.shape[1]
-    best, wall = crossing_time(r, v, cellc, i, cellw)
+    dim = cellw.shape[0]
+    best, wall = crossing_time(P, cellc, i, cellw)
     partner = NO_EVENT if wall < 0 else -1 - wall
-    noff = 1
-    for k in range(dim):
-        noff *= 3
-    for m in range(noff):
-        mm = m
-        c = 0
-        stride = 1
-        for k in range(dim):
-            o = mm % 3 - 1
-            mm //= 3
-            ck = cellc[i, k] + o
-            sh = 0.0
-            if ck < 0:
-                ck += ncell[k]
-                sh = -box[k]
-            elif ck >= ncell[k]:
-                ck -= ncell[k]
-                sh = box[k]
-            # dr holds the shift until the pair loop overwrites it
-            dr[k] = sh
-            c += ck * stride
-            stride *= ncell[k]
-        if dim == 2:
-            s0 = dr[0]
-            s1 = dr[1]
-            s2 = 0.0
-        else:
-            s0 = dr[0]
-            s1 = dr[1]
-            s2 = dr[2]
-        j = head[c]
-        while j >= 0:
-            if j != i:
-                dtj = t - tl[j]
-                dr[0] = r[i, 0] - (r[j, 0] + v[j, 0] * dtj + s0)
-                dr[1] = r[i, 1] - (r[j, 1] + v[j, 1] * dtj + s1)
-                dv[0] = v[i, 0] - v[j, 0]
-                dv[1] = v[i, 1] - v[j, 1]
-                if dim == 3:
-                    dr[2] = r[i, 2] - (r[j, 2] + v[j, 2] * dtj + s2)
-                    dv[2] = v[i, 2] - v[j, 2]
-                tc = collision_time(dr, dv, 0.5 * (diam[i] + diam[j]))
-                if tc < best:
-                    best = tc
-                    partner = j
-            j = nxt[j]
-        # restore the shift for nothing: next offset recomputes it
+    xi = P[i, X]
+    yi = P[i, X + 1]
+    vxi = P[i, V]
+    vyi = P[i, V + 1]
+    zi = 0.0
+    vzi = 0.0
+    nz = 1
+    if dim == 3:
+        zi = P[i, X + 2]
+        vzi = P[i, V + 2]
+        nz = 3
+    di = P[i, D]
+    for oz in range(nz):
+        sz = 0.0
+        cz = 0
+        if dim == 3:
+            cz = cellc[i, 2] + oz - 1
+            if cz < 0:
+                cz += ncell[2]
+                sz = -box[2]
+            elif cz >= ncell[2]:
+                cz -= ncell[2]
+                sz = box[2]
+        for oy in range(3):
+            cy = cellc[i, 1] + oy - 1
+            sy = 0.0
+            if cy < 0:
+                cy += ncell[1]
+                sy = -box[1]
+            elif cy >= ncell[1]:
+                cy -= ncell[1]
+                sy = box[1]
+            for ox in range(3):
+                cx = cellc[i, 0] + ox - 1
+                sx = 0.0
+                if cx < 0:
+                    cx += ncell[0]
+                    sx = -box[0]
+                elif cx >= ncell[0]:
+                    cx -= ncell[0]
+                    sx = box[0]
+                c = cx + ncell[0] * (cy + ncell[1] * cz)
+                j = head[c]
+                while j >= 0:
+                    if j != i:
+                        dtj = t - P[j, T]
+                        vxj = P[j, V]
+                        vyj = P[j, V + 1]
+                        dx = xi - (P[j, X] + vxj * dtj + sx)
+                        dy = yi - (P[j, X + 1] + vyj * dtj + sy)
+                        dz = 0.0
+                        dvz = 0.0
+                        if dim == 3:
+                            vzj = P[j, V + 2]
+                            dz = zi - (P[j, X + 2] + vzj * dtj + sz)
+                            dvz = vzi - vzj
+                        tc = collision_time(dx, dy, dz, vxi - vxj, vyi - vyj, dvz,
+                                            0.5 * (di + P[j, D]))
+                        if tc < best:
+                            best = tc
+                            partner = j
+                    j = nxt[j]
     evt[i] = t + best
     evp[i] = partner
     if partner >= 0:
