@@ -1,0 +1,208 @@
+"""Reproduce Figures 1–5 of the student study (A. Das, "Event-driven Simulation of Freely
+Cooling Granular Gas", 2019) with edmd, and redo them with error bars and tests.
+
+Usage:  python examples/study_figures.py [output_directory]      (default ./study-figures)
+
+Choices the study does not state (so they are ours):
+
+* Disk diameter σ = 1 and mass m = 1 (the study gives no radius). Then 1500 disks in 50 × 50
+  are at packing fraction η ≈ 0.47, 64 disks in 20 × 20 at η ≈ 0.13, 60 disks at η ≈ 0.12.
+* Initial velocities: components uniform in a symmetric interval ("random variables"),
+  scaled to T = 0.25, close to the study's fitted 0.246–0.247. Since elastic collisions
+  conserve energy, the fitted T of these runs is the initial one by construction; the
+  interesting numbers are the errors and the goodness of fit.
+* "Iterations" of the study are pair collisions; c = 2C/N are collisions per particle.
+* Figure 2 samples one particle every 100 collisions (≈ 3 collisions per particle) for 100
+  instants; Figure 5 samples the central sub-box once per Enskog mean free time for 1100
+  instants.
+
+All temperatures are T = Σ m (v − V_cm)²/(d N) with k_B = 1 and errors T √(2/(d N)) (N = all
+pooled velocities, assumed independent).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import edmd  # noqa: E402
+from edmd.analysis import theory  # noqa: E402
+from edmd.analysis.fluctuations import count_in_subboxes, subbox_fluctuations  # noqa: E402
+from edmd.analysis.thermalization import (relaxation_criteria,  # noqa: E402
+                                          run_relaxation, thermalization_time)
+from edmd.analysis.velocities import (cumulated_histograms,  # noqa: E402
+                                      fit_maxwell_boltzmann, single_particle_histogram)
+
+T0 = 0.25          # initial temperature (our choice, near the study's fits)
+SIGMA = 1.0        # disk diameter (the study gives none)
+
+
+def figure1(out, summary):
+    """1500 disks in 50 × 50: after 500 collisions as the study ran it, and thermalized."""
+    n, box = 1500, np.array([50.0, 50.0])
+    st = edmd.State.random(n, 2, box=box, diameters=SIGMA, temperature=T0, seed=1,
+                           velocity_distribution="uniform")
+    # record every 1/3 collision per particle up to 30 (the 500-collision instant is c = 2/3)
+    v, t, c, sim = run_relaxation(st, sample_every=1 / 3, duration=30.0)   # every 250 coll.
+    i500 = int(np.argmin(np.abs(c - 2 * 500 / n)))
+    assert abs(c[i500] * n / 2 - 500) < 1e-9
+    crit = relaxation_criteria(v, t, c)
+    th = thermalization_time(crit)
+    raw = fit_maxwell_boltzmann(v[i500])
+    final = fit_maxwell_boltzmann(v[-1])
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    raw.plot(axes[0], logy=True)
+    axes[0].set_title(f"as the study ran it: N = {n}, 50×50 (η = {st.packing_fraction:.2f}), "
+                      f"500 collisions (c = {c[i500]:.2f})", fontsize=8)
+    final.plot(axes[1], logy=True, color="C2")
+    axes[1].set_title(f"thermalized: c = {c[-1]:.0f} collisions per particle", fontsize=8)
+    th.plot(axes[2])
+    axes[2].set_title(f"a2 from the uniform start; thermalized at c = "
+                      f"{th.collisions_per_particle:.2f} (band 3 SE, hold 5 coll./particle)",
+                      fontsize=8)
+    fig.suptitle("Figure 1: |v|² of 1500 disks (σ = 1) with the 2D Maxwell–Boltzmann fit "
+                 f"T ± T√(2/(dN)); uniform-component start at T = {T0}", fontsize=9)
+    fig.savefig(os.path.join(out, "figure1_mb_1500_disks.png"), dpi=120)
+    plt.close(fig)
+    summary["figure1"] = {
+        "packing_fraction": st.packing_fraction,
+        "after_500_collisions": _fit_summary(raw) | {"a2": float(crit.a2[i500])},
+        "thermalization_collisions_per_particle": th.collisions_per_particle,
+        "thermalization_time": th.time,
+        "thermalized_snapshot": _fit_summary(final) | {"c": float(c[-1]),
+                                                       "a2": float(crit.a2[-1])},
+    }
+
+
+def figures2to4(out, summary):
+    """64 disks in 20 × 20: one particle over 100 instants; cumulated histograms."""
+    n, box = 64, np.array([20.0, 20.0])
+    st = edmd.State.random(n, 2, box=box, diameters=SIGMA, temperature=T0, seed=2,
+                           velocity_distribution="uniform")
+    sim = edmd.Simulation(st)
+    snaps = []
+    for _ in range(100):                       # collisions 100, 200, ..., 10000
+        sim.run(collisions=100)
+        snaps.append(sim.velocities)
+    snaps = np.array(snaps)
+    # Figure 2: particle 0 at the 100 instants
+    sp = single_particle_histogram(snaps[:, 0, :])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    sp.plot(axes[0])
+    axes[0].set_title("|v|² of one particle at 100 instants (every 100 collisions)", fontsize=8)
+    sp_speed = single_particle_histogram(snaps[:, 0, :], bins=8, quantity="speed")
+    sp_speed.plot(axes[1])
+    axes[1].set_title("the same as speeds |v|", fontsize=8)
+    fig.suptitle(f"Figure 2: single particle, 64 disks in 20×20 (η = {st.packing_fraction:.3f}),"
+                 f" system T = {st.temperature:.3f}", fontsize=9)
+    fig.savefig(os.path.join(out, "figure2_single_particle.png"), dpi=120)
+    plt.close(fig)
+    # Figures 3–4: all particles, snapshots every 500 collisions
+    every500 = snaps[4::5]                     # collisions 500, 1000, ..., 10000
+    checkpoints = [3, 8, 13, 18]               # 1500, 4000, 6500, 9000 collisions
+    ch = cumulated_histograms(every500, checkpoints, bins=12)
+    fig, axes = plt.subplots(1, 5, figsize=(20, 4), constrained_layout=True)
+    for ax, k, f in zip(axes, checkpoints, ch.fits):
+        f.plot(ax, color="C0")
+        ax.set_title(f"after {500 * k} collisions ({k} snapshots, {f.n_samples} velocities)",
+                     fontsize=8)
+    ch.plot(axes[4], labels=[f"{500 * k} coll." for k in checkpoints])
+    axes[4].set_title("overlay", fontsize=8)
+    fig.suptitle("Figure 3: cumulated |v|² histograms of 64 disks, snapshots every 500 "
+                 "collisions (≈ 15.6 per particle)", fontsize=9)
+    fig.savefig(os.path.join(out, "figure3_cumulated.png"), dpi=120)
+    plt.close(fig)
+    fig4 = fit_maxwell_boltzmann(every500[:7], bins=12)        # after 3500 collisions
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig4.plot(axes[0])
+    fig4.plot(axes[1], logy=True)
+    fig.suptitle(f"Figure 4: cumulated after 3500 collisions (7 snapshots, {fig4.n_samples} "
+                 f"velocities): T = {fig4.temperature:.3f} ± {fig4.temperature_err:.3f} "
+                 "(study: 0.247 ± 0.082)", fontsize=9)
+    fig.savefig(os.path.join(out, "figure4_cumulated_3500.png"), dpi=120)
+    plt.close(fig)
+    summary["figure2"] = _fit_summary(sp.fit) | {"system_temperature": st.temperature}
+    summary["figure3"] = {f"{500 * k}_collisions": _fit_summary(f)
+                          for k, f in zip(checkpoints, ch.fits)}
+    summary["figure4"] = _fit_summary(fig4)
+
+
+def figure5(out, summary):
+    """60 disks in 20 × 20: central sub-box counts against the sub-box side."""
+    n, box = 60, np.array([20.0, 20.0])
+    st = edmd.State.random(n, 2, box=box, diameters=SIGMA, temperature=T0, seed=3,
+                           velocity_distribution="uniform")
+    eta = st.packing_fraction
+    t_e = theory.mean_free_time(eta, T0, 1.0, SIGMA, dim=2)
+    sim = edmd.Simulation(st)
+    sim.run(collisions=20 * n)                 # 40 collisions per particle to equilibrate
+    sides = np.arange(2.0, 20.0, 2.0)
+    counts = []
+    for _ in range(1100):
+        sim.run(time=t_e)
+        counts.append(count_in_subboxes(sim.positions_now(), box, sides))
+    r = subbox_fluctuations(np.array(counts), sides, box, n)
+    s0 = theory.structure_factor_zero(eta, 2)
+    ideal = np.sqrt((1 - r.fraction) / r.expected_count)
+    fluid = np.sqrt(s0 * (1 - r.fraction) / r.expected_count)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    r.plot(axes[0], which="study")
+    axes[0].set_title("study's eq. (5): √Σ(x−x̄)²/x̄ over 1100 instants (unnormalised)",
+                      fontsize=8)
+    r.plot(axes[1], which="relative")
+    axes[1].plot(sides, ideal, "k:", label="ideal gas √((1−f)/⟨N⟩)")
+    axes[1].plot(sides, fluid, "k--", label=f"√(S(0)(1−f)/⟨N⟩), S(0) = {s0:.3f}")
+    axes[1].legend(fontsize=7)
+    axes[1].set_title("normalised std/mean of the count (= of the number density)", fontsize=8)
+    r.plot(axes[2], which="structure_factor")
+    axes[2].axhline(s0, color="k", ls="--", lw=1, label=f"S(0) (Henderson), η = {eta:.3f}")
+    axes[2].axhline(1.0, color="k", ls=":", lw=1, label="ideal gas")
+    axes[2].legend(fontsize=7)
+    axes[2].set_title("var/⟨N⟩/(1 − f): small sub-boxes of a 60-disk system", fontsize=8)
+    fig.suptitle(f"Figure 5: central sub-box of side ℓ in a 20×20 box with 60 disks (σ = 1), "
+                 f"1100 instants one mean free time ({t_e:.2f}) apart", fontsize=9)
+    fig.savefig(os.path.join(out, "figure5_subbox_fluctuations.png"), dpi=120)
+    plt.close(fig)
+    summary["figure5"] = {
+        "packing_fraction": eta, "sides": sides.tolist(),
+        "study_sigma": r.study_sigma.tolist(), "study_sigma_err": r.study_sigma_err.tolist(),
+        "relative_std": r.relative_std.tolist(), "relative_std_err": r.relative_std_err.tolist(),
+        "structure_factor": r.structure_factor.tolist(),
+        "structure_factor_err": r.structure_factor_err.tolist(), "S0_theory": s0,
+    }
+
+
+def _fit_summary(f):
+    return {"T": f.temperature, "T_err": f.temperature_err, "n_samples": f.n_samples,
+            "chi2": f.chi2, "dof": f.dof, "reduced_chi2": f.reduced_chi2,
+            "p_value": f.p_value, "ks_p_value": f.ks_p_value}
+
+
+def main(argv):
+    out = argv[1] if len(argv) > 1 else "study-figures"
+    os.makedirs(out, exist_ok=True)
+    summary = {"sigma": SIGMA, "initial_temperature": T0}
+    figure1(out, summary)
+    figures2to4(out, summary)
+    figure5(out, summary)
+    with open(os.path.join(out, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=1, default=float)
+    for key in ("figure1", "figure2", "figure3", "figure4"):
+        print(key, json.dumps(summary[key], default=float))
+    f5 = summary["figure5"]
+    print("figure5 study sigma:", np.round(f5["study_sigma"], 3).tolist())
+    print("figure5 std/mean   :", np.round(f5["relative_std"], 3).tolist())
+    print(f"figures written to {os.path.abspath(out)}")
+
+
+if __name__ == "__main__":
+    main(sys.argv)
