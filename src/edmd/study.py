@@ -1,7 +1,8 @@
 """Reproduce Figures 1–5 of the student study (A. Das, "Event-driven Simulation of Freely
 Cooling Granular Gas", 2019) with edmd, and redo them with error bars and tests.
 
-Usage:  python examples/study_figures.py [output_directory]      (default ./study-figures)
+``study_figures(out_dir)`` writes the five figures and returns a summary of the numbers;
+``edmd demo`` and ``examples/study_figures.py`` call it.
 
 Choices the study does not state (so they are ours):
 
@@ -25,22 +26,16 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-import edmd  # noqa: E402
-from edmd.analysis import theory  # noqa: E402
-from edmd.analysis.fluctuations import count_in_subboxes, subbox_fluctuations  # noqa: E402
-from edmd.analysis.thermalization import (relaxation_criteria,  # noqa: E402
-                                          run_relaxation, thermalization_time)
-from edmd.analysis.velocities import (cumulated_histograms,  # noqa: E402
-                                      fit_maxwell_boltzmann, single_particle_histogram)
+import edmd
+from edmd.analysis import theory
+from edmd.analysis.fluctuations import count_in_subboxes, subbox_fluctuations
+from edmd.analysis.thermalization import relaxation_criteria, run_relaxation, thermalization_time
+from edmd.analysis.velocities import (cumulated_histograms, fit_maxwell_boltzmann,
+                                      single_particle_histogram)
 
 T0 = 0.25          # initial temperature (our choice, near the study's fits)
 SIGMA = 1.0        # disk diameter (the study gives none)
@@ -187,8 +182,8 @@ def _fit_summary(f):
             "p_value": f.p_value, "ks_p_value": f.ks_p_value}
 
 
-def main(argv):
-    out = argv[1] if len(argv) > 1 else "study-figures"
+def study_figures(out: str) -> dict:
+    """Write Figures 1–5 of the study as PNG files into ``out``; return the numbers."""
     os.makedirs(out, exist_ok=True)
     summary = {"sigma": SIGMA, "initial_temperature": T0}
     figure1(out, summary)
@@ -196,13 +191,5 @@ def main(argv):
     figure5(out, summary)
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=1, default=float)
-    for key in ("figure1", "figure2", "figure3", "figure4"):
-        print(key, json.dumps(summary[key], default=float))
-    f5 = summary["figure5"]
-    print("figure5 study sigma:", np.round(f5["study_sigma"], 3).tolist())
-    print("figure5 std/mean   :", np.round(f5["relative_std"], 3).tolist())
-    print(f"figures written to {os.path.abspath(out)}")
-
-
-if __name__ == "__main__":
-    main(sys.argv)
+    plt.close("all")
+    return summary

@@ -1,0 +1,87 @@
+"""A self-contained HTML report: figures embedded as data URIs, tables of numbers, no scripts.
+
+One file that opens anywhere (and in headless browsers for the tests), with nothing to fetch.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import mimetypes
+import os
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Section:
+    """One part of the report: a heading, paragraphs, figures (file paths) and a table."""
+
+    title: str
+    text: list[str] = field(default_factory=list)
+    figures: list[str] = field(default_factory=list)
+    table: dict | None = None          # {"columns": [...], "rows": [[...], ...]}
+    videos: list[str] = field(default_factory=list)
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
+       color: #222; line-height: 1.45; }
+h1 { border-bottom: 2px solid #446; } h2 { margin-top: 2.2rem; color: #335; }
+figure { display: inline-block; margin: 0.5rem; vertical-align: top; }
+img, video { max-width: 28rem; border: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 0.8rem 0; }
+td, th { border: 1px solid #bbb; padding: 0.25rem 0.6rem; text-align: right; }
+th { background: #eef; } code { background: #f4f4f4; padding: 0 0.2rem; }
+"""
+
+
+def _data_uri(path: str) -> str:
+    mime = mimetypes.guess_type(path)[0] or "application/octet-stream"
+    with open(path, "rb") as f:
+        return f"data:{mime};base64,{base64.b64encode(f.read()).decode()}"
+
+
+def _fmt(x) -> str:
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return html.escape(str(x))
+
+
+def render(title: str, sections: list[Section], intro: str = "") -> str:
+    """The report as an HTML string."""
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+           f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
+           f"<h1>{html.escape(title)}</h1>"]
+    if intro:
+        out.append(f"<p>{html.escape(intro)}</p>")
+    for s in sections:
+        out.append(f"<h2>{html.escape(s.title)}</h2>")
+        out.extend(f"<p>{html.escape(t)}</p>" for t in s.text)
+        if s.table:
+            out.append("<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>"
+                                               for c in s.table["columns"]) + "</tr>")
+            for row in s.table["rows"]:
+                out.append("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>")
+            out.append("</table>")
+        for fig in s.figures:
+            cap = html.escape(os.path.splitext(os.path.basename(fig))[0].replace("_", " "))
+            out.append(f'<figure><img src="{_data_uri(fig)}" alt="{cap}">'
+                       f"<figcaption>{cap}</figcaption></figure>")
+        for vid in s.videos:
+            if vid.endswith(".gif"):
+                out.append(f'<figure><img class="movie" src="{_data_uri(vid)}" alt="movie"></figure>')
+            else:
+                out.append(f'<figure><video controls loop muted src="{_data_uri(vid)}"></video>'
+                           "</figure>")
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def write_report(path, title: str, sections: list[Section], intro: str = "") -> str:
+    """Write the report to ``path`` (atomically) and return the path."""
+    path = os.fspath(path)
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(render(title, sections, intro))
+    os.replace(tmp, path)
+    return path
