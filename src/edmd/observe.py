@@ -30,6 +30,7 @@ import os
 
 import numpy as np
 
+from .analysis.thermalization import sonine_a2
 from .errors import InvalidParameterError
 
 __all__ = [
@@ -407,9 +408,7 @@ class ThermoLog(Observer):
         t_species = (np.bincount(self._species_of, weights=per_particle,
                                  minlength=len(self._species_n)) / (d * self._species_n))
         ke = float(0.5 * np.sum(m[:, None] * v**2))
-        u2 = np.sum(u**2, axis=1)
-        mean_u2 = u2.mean()
-        a2 = float(d / (d + 2) * np.mean(u2**2) / mean_u2**2 - 1.0) if mean_u2 > 0 else math.nan
+        a2 = sonine_a2(v, m) if temp > 0 else math.nan
         time, coll, virial = sim.time, sim.collisions, sim.virial_sum
         pressure = z = rate = math.nan
         if self._prev is not None:

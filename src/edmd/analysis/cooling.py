@@ -28,6 +28,7 @@ from . import theory
 from .eos import block_average
 from .result import Result
 from .structure import local_density
+from .thermalization import sonine_a2 as sonine_a2_values
 
 __all__ = ["HaffFitResult", "haff_fit", "haff_theory_t0", "CoolingRateResult",
            "cooling_rate_per_collision", "SonineResult", "sonine_a2", "kinetic_temperature",
@@ -259,6 +260,7 @@ def kinetic_temperature(velocities, masses=1.0) -> float:
 def _a2_one(v, m):
     """a2 of one snapshot and its delta-method standard error (N independent velocities)."""
     n, dim = v.shape
+    a2 = sonine_a2_values(v, m)
     vcm = (m[:, None] * v).sum(axis=0) / m.sum()
     dv = v - vcm
     u = m * np.einsum("ij,ij->i", dv, dv)  # m v² relative to the centre of mass
@@ -266,7 +268,6 @@ def _a2_one(v, m):
     m2 = u.mean()
     m4 = (u * u).mean()
     k = dim / (dim + 2.0)
-    a2 = k * m4 / m2**2 - 1.0
     # delta method on f(m4, m2) = k m4 / m2²
     g4, g2 = k / m2**2, -2.0 * k * m4 / m2**3
     cov = np.cov(np.vstack([u * u, u]), ddof=1) if n > 1 else np.zeros((2, 2))

@@ -55,7 +55,9 @@ def sonine_a2(velocities, masses=1.0):
     u, _ = _reduced_velocities(velocities, masses, True)
     d = u.shape[2]
     u2 = np.sum(u * u, axis=2)
-    a2 = d / (d + 2.0) * np.mean(u2**2, axis=1) / np.mean(u2, axis=1) ** 2 - 1.0
+    # a2 is scale-free: normalising first keeps a long-cooled gas (T ~ 1e-200) from underflowing
+    u2 = u2 / np.mean(u2, axis=1, keepdims=True)
+    a2 = d / (d + 2.0) * np.mean(u2**2, axis=1) - 1.0
     return float(a2[0]) if np.ndim(velocities) == 2 else a2
 
 
