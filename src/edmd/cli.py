@@ -1,0 +1,300 @@
+"""The ``edmd`` command (click). Every command is a thin layer over a documented function:
+``edmd run`` is :func:`edmd.runner.run_directory`, ``edmd resume`` is
+:func:`edmd.runner.resume_directory`, ``edmd config --example`` is
+:func:`edmd.io.config.example_config`.
+
+Exit codes: 0 success; 1 a run failed (e.g. inelastic collapse) or an internal error; 2 a usage
+or config error (bad option, bad config key or value, unusable directory); 130 / 143 a run
+stopped by Ctrl-C / SIGTERM after writing its checkpoint. User errors print one clear message,
+never a traceback (``EDMD_DEBUG=1`` shows tracebacks for every error).
+
+Runnable as ``python -m edmd.cli``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+
+import click
+
+from .errors import EdmdError
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
+
+_log = logging.getLogger("edmd")
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+def _setup_logging(quiet: bool, verbose: bool = False) -> None:
+    level = logging.WARNING if quiet else (logging.DEBUG if verbose else logging.INFO)
+    _log.setLevel(level)
+    if not any(getattr(h, "_edmd_cli", False) for h in _log.handlers):
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(logging.Formatter("edmd: %(message)s"))
+        h._edmd_cli = True
+        _log.addHandler(h)
+        _log.propagate = False
+
+
+@click.group(context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd config --example > run.toml        a commented config with every key
+  edmd run run.toml --out runs/a          run it; files go to runs/a/
+  edmd run run.toml --set system.n=500 --set model.restitution=0.9
+  edmd resume runs/a                      finish an interrupted run
+  edmd resume runs/a --collisions-per-particle 400   extend it to c = 400
+  edmd demo                               the demo study and its HTML report
+  edmd info                               versions, Numba cache, CPU
+
+Run `edmd COMMAND --help` for the options of each command.""")
+@click.version_option(package_name="edmd", prog_name="edmd")
+def cli():
+    """edmd: event-driven molecular dynamics of hard disks and spheres (granular gases).
+
+    A run is one directory: config.toml, config.resolved.json, thermo.csv, trajectory.gsd and
+    an exact checkpoint.npz. Ctrl-C stops a run cleanly; `edmd resume` continues it bit for
+    bit.
+    """
+
+
+@cli.command("run", short_help="Run a simulation from a TOML config.", context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd run run.toml                       results in ./run/
+  edmd run run.toml --out runs/eps09 --set model.restitution=0.9
+  edmd run run.toml --set system.n=2000 --set run.collisions_per_particle=500
+  edmd run run.toml --set 'model.restitution={model="tc", eps=0.8, tc=1e-5}'""")
+@click.argument("config", type=click.Path(exists=True, dir_okay=False, readable=True))
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a config key (dotted name, TOML value; a bare word is a string). "
+                   "Repeatable.")
+@click.option("--out", "-o", "out", type=click.Path(file_okay=False), default=None,
+              help="Output directory (default: the config file's name without .toml, in the "
+                   "current directory).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar, warnings and errors only.")
+@click.option("--force", is_flag=True, help="Overwrite a directory that already holds a run.")
+@click.option("--verbose", "-v", is_flag=True, help="Debug messages (checkpoints, ...).")
+def run_cmd(config, overrides, out, quiet, force, verbose):
+    """Run the simulation described by the TOML file CONFIG.
+
+    Writes config.toml (as given), config.resolved.json (every default filled in),
+    thermo.csv, trajectory.gsd and checkpoint.npz to the output directory. Ctrl-C or SIGTERM
+    finishes the current chunk, writes the checkpoint and the logs and says how to resume.
+    """
+    from .runner import run_directory
+
+    _setup_logging(quiet, verbose)
+    if out is None:
+        out = os.path.splitext(os.path.basename(config))[0] or "edmd-run"
+        if os.path.abspath(out) == os.path.abspath(config):  # pragma: no cover - no extension
+            out += ".out"
+    result = run_directory(config, out, overrides=list(overrides), quiet=quiet, overwrite=force)
+    _finish(result, quiet)
+
+
+@cli.command("resume", short_help="Continue a run from its checkpoint.", context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd resume runs/a                                 finish an interrupted run
+  edmd resume runs/a --collisions-per-particle 1000  extend it to c = 1000 in total
+  edmd resume runs/a --time 50                       run until t = 50 in total""")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--collisions-per-particle", "-c", "cpp", type=click.FloatRange(min=0, min_open=True),
+              default=None, help="New total length in collisions per particle (from the start).")
+@click.option("--collisions", type=click.IntRange(min=1), default=None,
+              help="New total length in pair collisions.")
+@click.option("--time", "time_", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="New total length in simulation time (alone, or with a collision count: "
+                   "whichever comes first).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar, warnings and errors only.")
+@click.option("--verbose", "-v", is_flag=True, help="Debug messages.")
+def resume_cmd(directory, cpp, collisions, time_, quiet, verbose):
+    """Continue the run in DIRECTORY from its checkpoint, bit-identically.
+
+    Without a length option it runs to the length the run was started with (finishing an
+    interrupted run); a length option sets a new total length, e.g. to extend a finished run.
+    """
+    from .runner import resume_directory
+
+    _setup_logging(quiet, verbose)
+    result = resume_directory(directory, collisions_per_particle=cpp, collisions=collisions,
+                              time=time_, quiet=quiet)
+    _finish(result, quiet)
+
+
+def _finish(result, quiet: bool) -> None:
+    if result.status == "interrupted":
+        # the runner has logged where it stopped and how to resume
+        raise click.exceptions.Exit(EXIT_SIGNAL.get(result.signal, EXIT_FAILURE))
+    if not quiet:
+        click.echo(f"{result.out_dir}: {result.collisions} collisions (c = "
+                   f"{result.collisions_per_particle:.6g}), t = {result.time:.6g}, "
+                   f"T = {result.temperature:.6g}, {result.wall_seconds:.1f} s")
+
+
+@cli.command("demo", short_help="Run the demo study and write its HTML report.",
+             context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd demo                     the full demo into ./edmd-demo (about a minute)
+  edmd demo --quick --out /tmp/d   a smaller version (about 10 s after compilation)""")
+@click.option("--out", "-o", "out", type=click.Path(file_okay=False), default="edmd-demo",
+              show_default=True, help="Output directory.")
+@click.option("--quick", is_flag=True, help="Smaller systems and fewer seeds.")
+@click.option("--quiet", "-q", is_flag=True, help="Print only where the report is.")
+def demo_cmd(out, quick, quiet):
+    """Reproduce the original study (Figures 1-5, thermalization time against packing
+    fraction) and the freely cooling gas (Haff's law, a2, clustering), with every number in
+    summary.json and everything in one self-contained report.html."""
+    from .demo import run_demo
+    from .runner import OutputError
+
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"cannot create the output directory {out!r}: {e}") from None
+    if not os.access(out, os.W_OK):
+        raise OutputError(f"the output directory {out!r} is not writable")
+    path = run_demo(out, quick=quick, log=(lambda *a: None) if quiet else click.echo)
+    click.echo(f"report: {os.path.abspath(path)}")
+
+
+@cli.command("config", short_help="Print an example config or check one.", context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd config --example > run.toml        start from the commented defaults
+  edmd config run.toml                    check run.toml; print every key's value
+  edmd config run.toml --set system.n=10  check it with an override""")
+@click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False))
+@click.option("--example", is_flag=True, help="Print a commented config with every key and "
+                                             "its default.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a key while checking FILE.")
+def config_cmd(file, example, overrides):
+    """Print an example config, or check a config FILE and print it resolved (JSON)."""
+    from .io.config import example_config, load_config, resolve
+
+    if example and file:
+        raise click.UsageError("give either --example or a FILE to check, not both")
+    if example:
+        click.echo(example_config(), nl=False)
+        return
+    if not file:
+        raise click.UsageError("give --example, or a config FILE to check")
+    cfg = load_config(file, list(overrides))
+    click.echo(json.dumps(resolve(cfg), indent=2))
+
+
+@cli.command("info", short_help="Versions, Numba cache location, CPU.", context_settings=CONTEXT)
+def info_cmd():
+    """Print the edmd version, dependency versions, the Numba cache location and the CPU."""
+    for k, v in system_info().items():
+        click.echo(f"{k + ':':<20} {v}")
+
+
+def system_info() -> dict:
+    """Versions, Numba cache location and CPU, as shown by ``edmd info``."""
+    import platform
+    from importlib import metadata
+
+    import edmd
+
+    out = {"edmd": edmd.__version__, "python": f"{platform.python_version()} "
+                                                f"({sys.executable})",
+           "platform": platform.platform()}
+    for dist in ("numpy", "numba", "llvmlite", "scipy", "matplotlib", "gsd", "pydantic", "click",
+                 "tqdm"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    out["numba cache"] = _numba_cache()
+    out["cpu"] = _cpu_name()
+    out["cpu count"] = str(os.cpu_count())
+    try:
+        import numba
+
+        out["numba threads"] = str(numba.config.NUMBA_NUM_THREADS)
+    except Exception:  # pragma: no cover
+        pass
+    return out
+
+
+def _numba_cache() -> str:
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if cache:
+        return f"{cache} (NUMBA_CACHE_DIR)"
+    import edmd.engine
+
+    d = os.path.join(os.path.dirname(edmd.engine.__file__), "__pycache__")
+    n = len([f for f in os.listdir(d) if f.endswith(".nbi")]) if os.path.isdir(d) else 0
+    state = f"{n} compiled functions cached" if n else "empty: the first run compiles"
+    if not os.access(os.path.dirname(d), os.W_OK):
+        state += "; not writable, Numba falls back to a user cache directory"
+    return f"{d} ({state})"
+
+
+def _cpu_name() -> str:
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+# ------------------------------------------------------------------------------- entry point
+def main(argv=None) -> int:
+    """The ``edmd`` console script: runs the click app and maps errors to exit codes."""
+    from .io.config import ConfigError
+    from .runner import RunUsageError
+
+    debug = bool(os.environ.get("EDMD_DEBUG"))
+    try:
+        rv = cli.main(args=argv, prog_name="edmd", standalone_mode=False)
+        return rv if isinstance(rv, int) else EXIT_OK
+    except click.exceptions.Exit as e:
+        return e.exit_code
+    except click.ClickException as e:  # usage errors: bad option, missing file, ...
+        e.show()
+        return e.exit_code
+    except click.exceptions.Abort:
+        click.echo("edmd: aborted", err=True)
+        return 130
+    except (ConfigError, RunUsageError) as e:
+        if debug:
+            raise
+        click.echo(f"edmd: error: {e}", err=True)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        click.echo("edmd: stopped at once; the last checkpoint written stays valid", err=True)
+        return 130
+    except (EdmdError, OSError) as e:
+        if debug:
+            raise
+        from .errors import InelasticCollapseError
+
+        msg = f"edmd: error: {e}"
+        if isinstance(e, InelasticCollapseError):
+            msg += ('\nIn a config file:  [model] restitution = { model = "tc", eps = 0.8, '
+                    'tc = 1e-4 }  or  { model = "viscoelastic", eps_at = 0.8, speed = 1.0 }')
+        click.echo(msg, err=True)
+        return EXIT_FAILURE
+    except Exception:
+        import traceback
+
+        traceback.print_exc()
+        click.echo("edmd: internal error (a bug in edmd): please report it with the "
+                   "traceback above", err=True)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,742 @@
+"""Run configurations: a TOML file with four tables, validated by pydantic models.
+
+A run config names the system (``[system]``), the collision model (``[model]``), how long to run
+(``[run]``) and what to record and how often (``[record]``). Every key has a default and a
+description (the ``description`` of its pydantic ``Field``); :func:`example_config` prints them
+all as a commented TOML file that parses to the defaults.
+
+Errors are precise: :func:`load_config` raises :class:`ConfigError` (a ``ValueError``) that names
+every bad key with its file line where it can be found — an unknown key with the closest valid
+key, a wrong type, an out-of-range value, an inconsistent pair (both ``packing_fraction`` and
+``box``).
+
+Units follow edmd's conventions: k_B = 1, lengths in units of the diameter when ``diameters = 1``,
+run lengths and recording intervals in *collisions per particle* c = 2 C / N (C pair
+collisions) unless a key says otherwise.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import os
+import re
+import textwrap
+import tomllib
+from dataclasses import dataclass
+from typing import Annotated, Literal, Union
+
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError,
+                      model_validator)
+from pydantic_core import PydanticCustomError
+
+from ..errors import EdmdError
+from ..state import MAX_PACKING
+
+__all__ = [
+    "ConfigError", "ConfigProblem", "Config", "SystemConfig", "ModelConfig", "RunConfig",
+    "RecordConfig", "load_config", "parse_config", "example_config", "resolve", "dumps_toml",
+    "apply_overrides", "DEFAULT_PACKING_FRACTION", "DEFAULT_COLLISIONS_PER_PARTICLE",
+]
+
+#: packing fraction used when neither ``packing_fraction`` nor ``box`` is given
+DEFAULT_PACKING_FRACTION = 0.1
+#: run length used when none of ``collisions_per_particle``, ``collisions``, ``time`` is given
+DEFAULT_COLLISIONS_PER_PARTICLE = 100.0
+
+
+# ---------------------------------------------------------------------------------------- errors
+@dataclass(frozen=True)
+class ConfigProblem:
+    """One thing wrong with a config: the dotted ``key``, its ``line`` in the file (or None),
+    where the value came from (``origin``: the file name or ``--set key=value``) and a message."""
+
+    key: str
+    message: str
+    line: int | None = None
+    origin: str | None = None
+
+    def __str__(self) -> str:
+        where = self.origin or ""
+        if self.line is not None:
+            where = f"{where}, line {self.line}" if where else f"line {self.line}"
+        head = f"{where}: " if where else ""
+        key = f"{self.key}: " if self.key else ""
+        return f"{head}{key}{self.message}"
+
+
+class ConfigError(EdmdError, ValueError):
+    """A run config is not valid TOML, or a key is unknown, of the wrong type, out of range or
+    inconsistent with another key. ``problems`` lists each one (key, line, message)."""
+
+    def __init__(self, problems: list[ConfigProblem] | str, source: str | None = None):
+        if isinstance(problems, str):
+            problems = [ConfigProblem("", problems, origin=source)]
+        self.problems = list(problems)
+        self.source = source
+        if len(self.problems) == 1:
+            text = f"invalid config: {self.problems[0]}"
+        else:
+            text = f"invalid config ({len(self.problems)} problems):\n" + "\n".join(
+                f"  - {p}" for p in self.problems)
+        super().__init__(text)
+
+
+# ---------------------------------------------------------------------------------------- models
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=False)
+
+
+def _conflict(key: str, message: str):
+    """A model-level error that names the offending key (used by the line finder)."""
+    return PydanticCustomError("conflict", message, {"key": key})
+
+
+def _tag_by(field: str):
+    """A discriminator for 'scalar or one of several tables': the tag of a number is
+    ``[scalar]``, of a table the value of its ``field`` key in brackets."""
+
+    def disc(v):
+        if isinstance(v, dict):
+            return f"[{v.get(field)}]"
+        if isinstance(v, BaseModel):
+            return f"[{getattr(v, field)}]"
+        if isinstance(v, str):
+            return "[string]"
+        return "[scalar]"
+
+    disc.__name__ = f"by_{field}"
+    return disc
+
+
+class UniformDiameters(BaseModel):
+    """Diameters drawn independently and uniformly from [min, max]."""
+
+    model_config = _STRICT
+    distribution: Literal["uniform"] = Field(description='"uniform"')
+    min: float = Field(gt=0, description="smallest diameter")
+    max: float = Field(gt=0, description="largest diameter")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.max < self.min:
+            raise _conflict("max", f"max ({self.max}) must be >= min ({self.min})")
+        return self
+
+
+class BidisperseDiameters(BaseModel):
+    """Two sizes: a number fraction ``fraction_large`` of the particles has diameter ``large``,
+    the others ``small`` (assigned at random, the count rounded to the nearest integer)."""
+
+    model_config = _STRICT
+    distribution: Literal["bidisperse"] = Field(description='"bidisperse"')
+    small: float = Field(1.0, gt=0, description="diameter of the small particles")
+    large: float = Field(1.4, gt=0, description="diameter of the large particles")
+    fraction_large: float = Field(0.5, ge=0, le=1,
+                                  description="number fraction of large particles")
+
+
+Diameters = Annotated[
+    Union[
+        Annotated[float, Field(gt=0), Tag("[scalar]")],
+        Annotated[UniformDiameters, Tag("[uniform]")],
+        Annotated[BidisperseDiameters, Tag("[bidisperse]")],
+    ],
+    Discriminator(_tag_by("distribution")),
+]
+
+Masses = Annotated[
+    Union[
+        Annotated[float, Field(gt=0), Tag("[scalar]")],
+        Annotated[Literal["volume"], Tag("[string]")],
+    ],
+    Discriminator(_tag_by("distribution")),
+]
+
+
+class SystemConfig(BaseModel):
+    """[system]: the particles and the box."""
+
+    model_config = _STRICT
+    n: int = Field(1000, ge=1, description="number of particles N")
+    dim: Literal[2, 3] = Field(2, description="dimension: 2 (hard disks) or 3 (hard spheres)")
+    packing_fraction: float | None = Field(
+        None, gt=0, le=MAX_PACKING[2],
+        description=("packing fraction η = Σ particle areas (2D) or volumes (3D) / box volume; "
+                     "the box is square/cubic. Give this or box, not both "
+                     f"(default {DEFAULT_PACKING_FRACTION} when box is not given; at most "
+                     f"{MAX_PACKING[2]} in 2D, {MAX_PACKING[3]} in 3D)"),
+        json_schema_extra={"example_value": DEFAULT_PACKING_FRACTION})
+    box: Union[Annotated[float, Field(gt=0)], list[Annotated[float, Field(gt=0)]], None] = Field(
+        None,
+        description=("box side lengths: one number (square/cubic box) or dim numbers; "
+                     "instead of packing_fraction"),
+        json_schema_extra={"example_value": [40.0, 40.0]})
+    temperature: float = Field(1.0, gt=0,
+                               description="initial kinetic temperature T = Σ m v² / (d N), k_B = 1")
+    diameters: Diameters = Field(
+        1.0,
+        description=("particle diameters: one number for all, or a size distribution "
+                     '{ distribution = "uniform", min, max } or '
+                     '{ distribution = "bidisperse", small, large, fraction_large }'),
+        json_schema_extra={"example_value": {"distribution": "uniform", "min": 0.8, "max": 1.2},
+                           "more_examples": [{"distribution": "bidisperse", "small": 1.0,
+                                              "large": 1.4, "fraction_large": 0.5}]})
+    masses: Masses = Field(
+        1.0,
+        description=('particle masses: one number for all, or "volume": mass = diameter^dim '
+                     "(equal material density, mass 1 at diameter 1)"))
+    seed: int = Field(0, ge=0,
+                      description=("random seed for positions, velocities and sizes; the same "
+                                   "seed gives a bit-identical run (change it for independent runs)"))
+    velocity_distribution: Literal["maxwell", "uniform", "equal_speed"] = Field(
+        "maxwell",
+        description=('initial velocities: "maxwell" (Gaussian components), "uniform" (uniform '
+                     'components) or "equal_speed" (equal speeds, random directions)'))
+    placement: Literal["auto", "rsa", "lattice"] = Field(
+        "auto",
+        description=('initial positions: "rsa" (random sequential addition), "lattice" '
+                     '(perturbed lattice melted by 10 collisions per particle) or "auto" '
+                     "(rsa up to η = 0.40 in 2D, 0.25 in 3D, lattice above)"))
+
+    @model_validator(mode="after")
+    def _box_or_packing(self):
+        if self.packing_fraction is not None and self.box is not None:
+            raise _conflict("box", "give packing_fraction or box, not both "
+                                   f"(packing_fraction = {self.packing_fraction}, box = {self.box})")
+        if self.box is None and self.packing_fraction is None:
+            self.packing_fraction = DEFAULT_PACKING_FRACTION
+        if self.packing_fraction is not None and self.packing_fraction > MAX_PACKING[self.dim]:
+            raise _conflict("packing_fraction",
+                            f"packing_fraction = {self.packing_fraction} is beyond the largest "
+                            f"edmd can prepare in {self.dim}D ({MAX_PACKING[self.dim]})")
+        if isinstance(self.box, list) and len(self.box) != self.dim:
+            raise _conflict("box", f"box needs one number or {self.dim} numbers (dim = "
+                                   f"{self.dim}), got {len(self.box)}")
+        return self
+
+
+class ConstantModel(BaseModel):
+    """A constant coefficient of restitution."""
+
+    model_config = _STRICT
+    model: Literal["constant"]
+    eps: float = Field(1.0, ge=0, le=1, description="coefficient of restitution in [0, 1]")
+
+
+class TCModel(BaseModel):
+    """The TC model (Luding & McNamara 1998)."""
+
+    model_config = _STRICT
+    model: Literal["tc"]
+    eps: float = Field(ge=0, le=1, description="coefficient of restitution in [0, 1]")
+    tc: float = Field(ge=0, description="contact duration: a collision is elastic when either "
+                                        "partner collided less than tc ago")
+
+
+class ViscoelasticModel(BaseModel):
+    """Viscoelastic particles (Brilliantov et al. 1996): ε falls with impact speed."""
+
+    model_config = _STRICT
+    model: Literal["viscoelastic"]
+    beta: float | None = Field(None, ge=0, description="damping constant β, (time/length)^(1/5)")
+    eps_at: float | None = Field(None, gt=0, le=1,
+                                 description="instead of beta: ε at normal impact speed `speed`")
+    speed: float | None = Field(None, gt=0, description="the impact speed of eps_at")
+
+    @model_validator(mode="after")
+    def _one_way(self):
+        from ..restitution import Viscoelastic
+
+        if self.beta is not None and (self.eps_at is not None or self.speed is not None):
+            raise _conflict("beta", "give beta, or eps_at together with speed, not both")
+        if self.beta is None:
+            if self.eps_at is None or self.speed is None:
+                missing = "eps_at" if self.eps_at is None else "speed"
+                raise _conflict(missing, "the viscoelastic model needs beta, or eps_at "
+                                         f"together with speed ({missing} is missing)")
+            if self.eps_at <= Viscoelastic.eps_min:
+                raise _conflict("eps_at", f"eps_at = {self.eps_at} is below the smallest ε the "
+                                          f"viscoelastic series reaches ({Viscoelastic.eps_min:.4f})")
+        return self
+
+
+Restitution = Annotated[
+    Union[
+        Annotated[float, Field(ge=0, le=1), Tag("[scalar]")],
+        Annotated[ConstantModel, Tag("[constant]")],
+        Annotated[TCModel, Tag("[tc]")],
+        Annotated[ViscoelasticModel, Tag("[viscoelastic]")],
+    ],
+    Discriminator(_tag_by("model")),
+]
+
+
+class ModelConfig(BaseModel):
+    """[model]: what a collision does."""
+
+    model_config = _STRICT
+    restitution: Restitution = Field(
+        1.0,
+        description=("coefficient of normal restitution: a number in [0, 1] (1 = elastic), or "
+                     '{ model = "tc", eps, tc } (Luding-McNamara TC model: cures inelastic '
+                     'collapse) or { model = "viscoelastic", beta } / { model = "viscoelastic", '
+                     "eps_at, speed } (ε → 1 for slow impacts)"),
+        json_schema_extra={"example_value": {"model": "tc", "eps": 0.8, "tc": 1e-5},
+                           "more_examples": [{"model": "viscoelastic", "eps_at": 0.9,
+                                              "speed": 1.0}]})
+
+    def restitution_model(self):
+        """The :mod:`edmd.restitution` model object this table describes."""
+        from .. import restitution as r
+
+        x = self.restitution
+        if isinstance(x, float):
+            return r.Constant(x)
+        if isinstance(x, ConstantModel):
+            return r.Constant(x.eps)
+        if isinstance(x, TCModel):
+            return r.TC(x.eps, x.tc)
+        if x.beta is not None:
+            return r.Viscoelastic(x.beta)
+        return r.Viscoelastic.from_restitution(x.eps_at, x.speed)
+
+
+class RunConfig(BaseModel):
+    """[run]: how long to run."""
+
+    model_config = _STRICT
+    collisions_per_particle: float | None = Field(
+        None, gt=0,
+        description=("run length in collisions per particle c = 2 C / N (default "
+                     f"{DEFAULT_COLLISIONS_PER_PARTICLE:g} when neither collisions nor time is "
+                     "given); rounded to whole pair collisions"),
+        json_schema_extra={"example_value": DEFAULT_COLLISIONS_PER_PARTICLE})
+    collisions: int | None = Field(None, ge=1,
+                                   description="run length in pair collisions C, instead of "
+                                               "collisions_per_particle",
+                                   json_schema_extra={"example_value": 50000})
+    time: float | None = Field(
+        None, gt=0,
+        description=("run length in simulation time; alone, or together with a collision count "
+                     "(the run stops at whichever comes first)"),
+        json_schema_extra={"example_value": 10.0})
+    rescale_every: float = Field(
+        0.0, ge=0,
+        description=("every that many collisions per particle, remove the centre-of-mass "
+                     "velocity and rescale engine velocities to the initial temperature "
+                     "(true time and velocities are tracked; keeps long cooling runs from "
+                     "underflowing); 0 = never"))
+
+    @model_validator(mode="after")
+    def _length(self):
+        if self.collisions_per_particle is not None and self.collisions is not None:
+            raise _conflict("collisions", "give collisions_per_particle or collisions, not both")
+        if self.collisions_per_particle is None and self.collisions is None and self.time is None:
+            self.collisions_per_particle = DEFAULT_COLLISIONS_PER_PARTICLE
+        return self
+
+    def target_collisions(self, n: int) -> int | None:
+        """The run's total pair-collision count for N = ``n`` particles (None: time only)."""
+        if self.collisions is not None:
+            return self.collisions
+        if self.collisions_per_particle is not None:
+            return max(1, int(round(self.collisions_per_particle * n / 2)))
+        return None
+
+
+class RecordConfig(BaseModel):
+    """[record]: what to write and how often."""
+
+    model_config = _STRICT
+    thermo_every: float = Field(
+        1.0, gt=0,
+        description="a thermo.csv row (time, T, energy, pressure, ...) every that many "
+                    "collisions per particle")
+    snapshot_every: float = Field(
+        10.0, ge=0,
+        description="a trajectory.gsd frame every that many collisions per particle "
+                    "(0 = only the first and the last frame)")
+    subbox_sides: list[Annotated[float, Field(gt=0)]] = Field(
+        [],
+        description="side lengths of the sub-boxes whose particle counts are recorded "
+                    "(number fluctuations); empty = off",
+        json_schema_extra={"example_value": [2.0, 4.0, 8.0]})
+    subbox_every: float = Field(
+        10.0, gt=0, description="sub-box counts every that many collisions per particle")
+    checkpoint_every_minutes: float = Field(
+        10.0, gt=0, description="write checkpoint.npz every that many minutes of wall time")
+    checkpoint_every_collisions: int = Field(
+        0, ge=0, description="also write it every that many pair collisions (0 = off)")
+
+
+class Config(BaseModel):
+    """A whole run config: the four tables, each optional."""
+
+    model_config = _STRICT
+    system: SystemConfig = Field(default_factory=SystemConfig, description="the particles and the box")
+    model: ModelConfig = Field(default_factory=ModelConfig, description="what a collision does")
+    run: RunConfig = Field(default_factory=RunConfig, description="how long to run")
+    record: RecordConfig = Field(default_factory=RecordConfig,
+                                 description="what to write and how often")
+
+
+_TAGGED = {
+    "[uniform]": UniformDiameters, "[bidisperse]": BidisperseDiameters,
+    "[constant]": ConstantModel, "[tc]": TCModel, "[viscoelastic]": ViscoelasticModel,
+}
+_UNION_TAGS = {
+    ("system", "diameters"): ("distribution", ["uniform", "bidisperse"]),
+    ("system", "masses"): ("distribution", []),
+    ("model", "restitution"): ("model", ["constant", "tc", "viscoelastic"]),
+}
+
+
+# ------------------------------------------------------------------------------ error formatting
+def _toml_type(v) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, int):
+        return "an integer"
+    if isinstance(v, float):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "an array"
+    if isinstance(v, dict):
+        return "a table"
+    return type(v).__name__
+
+
+def _show(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (dict, list)):
+        s = json.dumps(v)
+        return s if len(s) < 60 else s[:57] + "..."
+    return repr(v)
+
+
+def _fields_at(path: tuple) -> dict | None:
+    """The model fields of the table at ``path`` (tags like '[tc]' select union members)."""
+    cls = Config
+    for part in path:
+        if isinstance(part, str) and part in _TAGGED:
+            cls = _TAGGED[part]
+            continue
+        if cls is None or not isinstance(part, str) or part not in cls.model_fields:
+            return None
+        ann = cls.model_fields[part].annotation
+        cls = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+    return cls.model_fields if cls is not None else None
+
+
+_TYPE_WORDS = {
+    "int_type": "an integer", "int_from_float": "an integer", "int_parsing": "an integer",
+    "float_type": "a number", "float_parsing": "a number", "string_type": "a string",
+    "bool_type": "true or false", "list_type": "an array", "model_type": "a table",
+    "dict_type": "a table", "model_attributes_type": "a table",
+}
+
+
+def _message(err: dict, path: tuple) -> tuple[tuple, str]:
+    """(key path, human message) for one pydantic error; ``path`` is its location without
+    union tags."""
+    typ, inp, ctx = err["type"], err.get("input"), err.get("ctx") or {}
+    key = path
+    if typ == "extra_forbidden":
+        fields = _fields_at(tuple(err["loc"][:-1])) or {}
+        guess = difflib.get_close_matches(str(path[-1]), list(fields), n=1, cutoff=0.5)
+        msg = "unknown table" if len(path) == 1 and isinstance(inp, dict) else "unknown key"
+        if guess:
+            msg += f"; did you mean '{guess[0]}'?"
+        if fields:
+            msg += " (valid keys here: " + ", ".join(fields) + ")"
+        return key, msg
+    if typ == "conflict":
+        return path + (ctx["key"],), err["msg"]
+    if typ == "missing":
+        return key, "required key is missing"
+    if typ == "union_tag_invalid" or typ == "union_tag_not_found":
+        field, names = _UNION_TAGS.get(tuple(path), ("", []))
+        if isinstance(inp, dict):
+            got = inp.get(field)
+            if got is None:
+                return key, (f"a table here needs {field} = " + " or ".join(f'"{n}"' for n in names))
+            guess = difflib.get_close_matches(str(got), names, n=1, cutoff=0.5)
+            msg = f"unknown {field} {_show(got)}; expected " + " or ".join(f'"{n}"' for n in names)
+            if guess:
+                msg += f" (did you mean \"{guess[0]}\"?)"
+            return key + (field,), msg
+        if tuple(path) == ("system", "masses") and isinstance(inp, str):
+            return key, f'expected a positive number or "volume", got {_show(inp)}'
+        return key, f"expected a number or a table, got {_show(inp)} ({_toml_type(inp)})"
+    if typ in _TYPE_WORDS:
+        want = _TYPE_WORDS[typ]
+        if tuple(path) == ("system", "masses"):
+            want = 'a positive number or "volume"'
+        return key, f"expected {want}, got {_show(inp)} ({_toml_type(inp)})"
+    if typ == "literal_error":
+        expected = ctx.get("expected", "")
+        if tuple(path) == ("system", "masses"):
+            expected = "a positive number or 'volume'"
+        msg = f"expected {expected}, got {_show(inp)}"
+        if isinstance(inp, str):
+            options = re.findall(r"'([^']*)'", expected)
+            guess = difflib.get_close_matches(inp, options, n=1, cutoff=0.5)
+            if guess:
+                msg += f" (did you mean '{guess[0]}'?)"
+        return key, msg
+    if typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        words = {"greater_than": "> {gt}", "greater_than_equal": ">= {ge}",
+                 "less_than": "< {lt}", "less_than_equal": "<= {le}"}[typ]
+        bound = words.format(**{k: _fmt_bound(v) for k, v in ctx.items()})
+        return key, f"out of range: must be {bound}, got {_show(inp)}"
+    if typ == "finite_number":
+        return key, f"must be a finite number, got {_show(inp)}"
+    return key, err["msg"] + (f", got {_show(inp)}" if inp is not None else "")
+
+
+def _fmt_bound(v):
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _clean_loc(loc) -> tuple:
+    """Drop union tags from a pydantic location; keep table keys and array indices."""
+    return tuple(p for p in loc if not (isinstance(p, str) and p.startswith("[") and p.endswith("]")))
+
+
+_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
+_KEYLINE = re.compile(r'^\s*((?:[A-Za-z0-9_-]+|"[^"]*"|\'[^\']*\')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"]*"|\'[^\']*\'))*)\s*=')
+
+
+def _split_key(k: str) -> tuple:
+    parts = re.findall(r'"([^"]*)"|\'([^\']*)\'|([A-Za-z0-9_-]+)', k)
+    return tuple(a or b or c for a, b, c in parts)
+
+
+def find_key_line(text: str, path: tuple) -> int | None:
+    """The 1-based line of the TOML text where the key ``path`` (a tuple of table keys) is set,
+    or of the deepest table header on the way there; None if it does not appear."""
+    path = tuple(p for p in path if isinstance(p, str))
+    if not path:
+        return None
+    table: tuple = ()
+    best, best_depth = None, 0
+    for no, line in enumerate(text.splitlines(), 1):
+        m = _HEADER.match(line)
+        if m:
+            table = _split_key(m.group(1))
+            depth = _common(table, path)
+            if depth == len(table) and depth > best_depth:
+                best, best_depth = no, depth
+                if depth == len(path):
+                    return no
+            continue
+        m = _KEYLINE.match(line)
+        if not m:
+            continue
+        full = table + _split_key(m.group(1))
+        depth = _common(full, path)
+        if depth < len(full):
+            continue  # this line sets another key
+        if depth == len(path):
+            return no
+        # the line sets a prefix of the path to an inline table: look for the rest on it
+        rest = line[m.end():]
+        if re.search(r"(^|[{,\s])" + re.escape(path[-1]) + r"\s*=", rest):
+            return no
+        if depth > best_depth:
+            best, best_depth = no, depth
+    return best
+
+
+def _common(a: tuple, b: tuple) -> int:
+    k = 0
+    for x, y in zip(a, b):
+        if x != y:
+            break
+        k += 1
+    return k
+
+
+# --------------------------------------------------------------------------------------- loading
+def _parse_value(text: str):
+    """A --set value: a TOML value if it parses as one, else the bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides) -> dict[tuple, str]:
+    """Apply ``key=value`` strings (dotted keys, TOML values; a bare word is a string) to the
+    nested dict ``data`` in place. Returns {key path: the override text}."""
+    applied = {}
+    for item in overrides or ():
+        if "=" not in item:
+            raise ConfigError([ConfigProblem(
+                "", f"--set expects key=value (e.g. system.n=500), got {item!r}", origin="--set")])
+        k, v = item.split("=", 1)
+        path = tuple(p.strip() for p in k.strip().split("."))
+        if not all(path):
+            raise ConfigError([ConfigProblem("", f"--set has an empty key in {item!r}", origin="--set")])
+        d = data
+        for part in path[:-1]:
+            nxt = d.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError([ConfigProblem(
+                    ".".join(path), f"cannot set a key inside {part!r}, which is not a table",
+                    origin=f"--set {item}")])
+            d = nxt
+        d[path[-1]] = _parse_value(v.strip())
+        applied[path] = item
+    return applied
+
+
+def parse_config(text: str, source: str = "<config>", overrides=None) -> Config:
+    """Validate TOML ``text`` (plus ``--set`` style ``overrides``) into a :class:`Config`.
+
+    Raises :class:`ConfigError` naming every problem with its key and line."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([ConfigProblem("", f"not valid TOML: {exc}", origin=source)],
+                          source) from None
+    applied = apply_overrides(data, overrides)
+    return validate_data(data, text=text, source=source, overrides=applied)
+
+
+def validate_data(data: dict, text: str = "", source: str = "<config>",
+                  overrides: dict | None = None) -> Config:
+    """Validate an already parsed nested dict (e.g. from JSON) into a :class:`Config`."""
+    overrides = overrides or {}
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            path = _clean_loc(err["loc"])
+            key, msg = _message(err, path)
+            skey = tuple(p for p in key if isinstance(p, str))
+            origin, line = source, None
+            for opath, item in overrides.items():
+                if skey[:len(opath)] == opath or opath[:len(skey)] == skey:
+                    origin = f"--set {item}"
+                    break
+            else:
+                line = find_key_line(text, skey) if text else None
+            dotted = ".".join(str(p) if isinstance(p, str) else f"[{p}]" for p in key)
+            dotted = dotted.replace(".[", "[")
+            problems.append(ConfigProblem(dotted, msg, line, origin))
+        # report in file order
+        problems.sort(key=lambda p: (p.line is None, p.line or 0))
+        raise ConfigError(problems, source) from None
+
+
+def load_config(path, overrides=None) -> Config:
+    """Read and validate the TOML run config at ``path``; ``overrides`` are ``key=value``
+    strings as given to ``edmd run --set``. Raises :class:`ConfigError` (and
+    ``FileNotFoundError`` if there is no such file)."""
+    path = os.fspath(path)
+    with open(path, "rb") as f:
+        raw = f.read()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError([ConfigProblem("", f"not UTF-8 text: {exc}", origin=path)], path) from None
+    return parse_config(text, source=path, overrides=overrides)
+
+
+# ---------------------------------------------------------------------------------------- output
+def resolve(config: Config) -> dict:
+    """Every key with its value, defaults filled in, plus ``edmd_version``: what
+    ``config.resolved.json`` holds. ``validate_data(resolve(c))`` gives ``c`` back (the
+    version key is ignored)."""
+    import edmd
+
+    out = {"edmd_version": edmd.__version__}
+    out.update(config.model_dump(mode="json"))
+    return out
+
+
+def config_from_resolved(d: dict) -> Config:
+    """Inverse of :func:`resolve`."""
+    d = {k: v for k, v in d.items() if k in Config.model_fields}
+    return validate_data(d, source="config.resolved.json")
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"TOML configs hold finite numbers only, got {v}")
+        s = repr(v)
+        return s if any(c in s for c in ".en") else s + ".0"
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        items = [f"{k} = {_toml_value(x)}" for k, x in v.items() if x is not None]
+        return "{ " + ", ".join(items) + " }" if items else "{}"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(config: Config | dict) -> str:
+    """A TOML text for a :class:`Config` (or its resolved dict); keys whose value is unset
+    (None) are left out. ``parse_config(dumps_toml(c)) == c``."""
+    d = config.model_dump(mode="json") if isinstance(config, Config) else config
+    lines = []
+    for table in Config.model_fields:
+        if table not in d:
+            continue
+        lines.append(f"[{table}]")
+        for k, v in d[table].items():
+            if v is not None:
+                lines.append(f"{k} = {_toml_value(v)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _comment(text: str, indent="# ") -> list[str]:
+    return textwrap.wrap(text, width=96, initial_indent=indent, subsequent_indent=indent)
+
+
+def example_config() -> str:
+    """A commented TOML run config: every key with its meaning and its default value.
+    It parses to the defaults: ``parse_config(example_config()) == Config()``."""
+    defaults = Config().model_dump(mode="json")
+    out = [
+        "# edmd run config (TOML). Every key is optional; the values below are the defaults.",
+        "# Run it with:  edmd run this.toml --out DIR   (override a key: --set system.n=500)",
+        "# Units: k_B = 1, lengths in diameters (diameters = 1), run lengths and intervals in",
+        "# collisions per particle c = 2 C / N (C = pair collisions) unless a key says otherwise.",
+        "",
+    ]
+    for table, finfo in Config.model_fields.items():
+        cls = finfo.annotation
+        out += _comment(f"[{table}]: {finfo.description}")
+        out.append(f"[{table}]")
+        for key, f in cls.model_fields.items():
+            out += _comment(f.description or "")
+            extra = f.json_schema_extra or {}
+            # a key defaulting to None is shown commented out, with an example value
+            if f.default is None and key in ("packing_fraction", "collisions_per_particle"):
+                # these two get their value from the model validators when left unset
+                out.append(f"{key} = {_toml_value(defaults[table][key])}"
+                           "   # remove this line when you set the alternative below")
+            elif f.default is None:
+                out.append(f"# {key} = {_toml_value(extra.get('example_value'))}")
+            else:
+                out.append(f"{key} = {_toml_value(defaults[table][key])}")
+                if "example_value" in extra:
+                    out.append(f"#   or: {key} = {_toml_value(extra['example_value'])}")
+                for more in extra.get("more_examples", []):
+                    out.append(f"#   or: {key} = {_toml_value(more)}")
+        out.append("")
+    return "\n".join(out)

@@ -1,0 +1,244 @@
+"""GSD trajectories (HOOMD schema) that HOOMD-blue, freud, OVITO and ``gsd.hoomd`` read.
+
+Conventions of the files written here:
+
+- ``configuration/box`` is ``[Lx, Ly, Lz, 0, 0, 0]``; a 2D run has ``Lz = 0`` and
+  ``configuration/dimensions = 2``, its positions, velocities and images have z = 0.
+- Positions are shifted from edmd's [0, L) to GSD's [−L/2, L/2) on write and back on read;
+  ``particles/image`` holds the periodic image counts, so ``position + image * L`` is the
+  unwrapped position in both conventions (up to the constant shift L/2).
+- ``configuration/step`` is the pair-collision count C of the frame.
+- ``particles/velocity``, ``particles/diameter``, ``particles/mass``; particle types are the
+  distinct (diameter, mass) pairs sorted by diameter then mass (``"A"``, ``"B"``, ...; one type
+  ``"A"`` when there are more than 26).
+- ``log/time``, ``log/collisions``, ``log/collisions_per_particle``, ``log/temperature``,
+  ``log/kinetic_energy`` scalars (one-element arrays), plus any scalars the caller passes.
+- Floats are stored in single precision by default, as HOOMD and most readers expect
+  (``precision="double"`` keeps float64, for readers that support it). Exact restarts use
+  checkpoints, never trajectories.
+"""
+
+from __future__ import annotations
+
+import os
+import string
+import tempfile
+
+import numpy as np
+
+from ..errors import EdmdError
+from ..state import State
+
+__all__ = ["TrajectoryWriter", "TrajectoryError", "state_to_frame", "frame_to_state",
+           "read_frame", "frame_count", "read_log", "truncate_frames"]
+
+
+class TrajectoryError(EdmdError, ValueError):
+    """A file is not a readable GSD trajectory, or has no such frame."""
+
+
+def _gsd():
+    try:
+        import gsd.hoomd
+    except ImportError:  # pragma: no cover - gsd is a dependency
+        raise ImportError("edmd trajectories need the gsd package: pip install gsd") from None
+    return gsd.hoomd
+
+
+def _types(diameters, masses):
+    pairs = np.column_stack([diameters, masses])
+    uniq, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    if len(uniq) > len(string.ascii_uppercase):
+        return ["A"], np.zeros(len(diameters), np.uint32)
+    return list(string.ascii_uppercase[: len(uniq)]), inverse.reshape(-1).astype(np.uint32)
+
+
+def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
+                   log: dict | None = None, precision: str = "single"):
+    """A ``gsd.hoomd.Frame`` of ``state`` (positions shifted to [−L/2, L/2), 2D padded with
+    z = 0 and Lz = 0). ``collisions`` becomes ``configuration.step``; ``time`` and the
+    ``log`` scalars go to ``log/<name>``."""
+    hoomd = _gsd()
+    ftype = np.float64 if precision == "double" else np.float32
+    n, dim = state.n, state.dim
+    box = state.box
+    half = box / 2.0
+    p = (state.positions - half).astype(ftype)
+    img = state.images.copy()
+    # rounding to the storage type can land a coordinate on +L/2: that is -L/2 one image up
+    hi = p >= half.astype(ftype)
+    if np.any(hi):
+        p = np.where(hi, p - box.astype(ftype), p)
+        img = img + hi
+    pos = np.zeros((n, 3), ftype)
+    pos[:, :dim] = p
+    vel = np.zeros((n, 3), ftype)
+    vel[:, :dim] = state.velocities
+    image = np.zeros((n, 3), np.int32)
+    image[:, :dim] = img
+    frame = hoomd.Frame()
+    frame.configuration.step = int(collisions)
+    frame.configuration.dimensions = dim
+    frame.configuration.box = [float(box[0]), float(box[1]), float(box[2]) if dim == 3 else 0.0,
+                               0.0, 0.0, 0.0]
+    types, typeid = _types(state.diameters, state.masses)
+    frame.particles.N = n
+    frame.particles.types = types
+    frame.particles.typeid = typeid
+    frame.particles.position = pos
+    frame.particles.velocity = vel
+    frame.particles.image = image
+    frame.particles.diameter = state.diameters.astype(ftype)
+    frame.particles.mass = state.masses.astype(ftype)
+    scalars = {"collisions": int(collisions),
+               "collisions_per_particle": 2.0 * int(collisions) / n,
+               "temperature": state.temperature, "kinetic_energy": state.kinetic_energy}
+    if time is not None:
+        scalars["time"] = float(time)
+    scalars.update(log or {})
+    for k, v in scalars.items():
+        arr = np.asarray(v)
+        if arr.dtype.kind in "iub":
+            arr = arr.astype(np.int64)
+        elif arr.dtype.kind == "f":
+            arr = arr.astype(np.float64)
+        frame.log[k] = arr.reshape(-1) if arr.ndim else arr.reshape(1)
+    return frame
+
+
+def frame_to_state(frame) -> State:
+    """The :class:`~edmd.State` of a GSD frame: positions shifted back to [0, L), the box,
+    velocities (zero if absent), diameters, masses and images. Values keep the file's precision
+    (float32 by default), so the state is the recorded one to about 1e-7 relative."""
+    conf = frame.configuration
+    dim = int(conf.dimensions)
+    box = np.asarray(conf.box, np.float64)[:dim]
+    n = int(frame.particles.N)
+    pos = np.asarray(frame.particles.position, np.float64).reshape(n, 3)[:, :dim]
+    vel = frame.particles.velocity
+    vel = (np.zeros((n, dim)) if vel is None
+           else np.asarray(vel, np.float64).reshape(n, 3)[:, :dim])
+    img = frame.particles.image
+    img = (np.zeros((n, dim), np.int64) if img is None
+           else np.asarray(img, np.int64).reshape(n, 3)[:, :dim])
+    diam = frame.particles.diameter
+    mass = frame.particles.mass
+    diam = np.ones(n) if diam is None else np.asarray(diam, np.float64)
+    mass = np.ones(n) if mass is None else np.asarray(mass, np.float64)
+    # rounded coordinates may touch: the recorded state had no overlaps, so do not check
+    return State(pos + box / 2.0, vel, box, diam, mass, images=img, check_overlaps=False)
+
+
+def _open_read(path):
+    hoomd = _gsd()
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"no trajectory file {path}")
+    try:
+        return hoomd.open(path, "r")
+    except (RuntimeError, OSError, ValueError) as exc:
+        raise TrajectoryError(f"{path} is not a readable GSD trajectory: {exc}") from None
+
+
+def frame_count(path) -> int:
+    """The number of frames in the GSD file at ``path``."""
+    with _open_read(path) as traj:
+        return len(traj)
+
+
+def read_frame(path, i: int = -1) -> State:
+    """Frame ``i`` (negative counts from the end) of the GSD file at ``path`` as a State."""
+    with _open_read(path) as traj:
+        n = len(traj)
+        if not -n <= i < n:
+            raise TrajectoryError(f"{os.fspath(path)} has {n} frames; there is no frame {i}")
+        return frame_to_state(traj[i])
+
+
+def read_log(path) -> dict[str, np.ndarray]:
+    """The ``log/`` scalars of every frame, ``{"step": ..., "time": ..., ...}`` (one array
+    per quantity, one value per frame)."""
+    with _open_read(path) as traj:
+        out: dict[str, list] = {"step": []}
+        for frame in traj:
+            out["step"].append(int(frame.configuration.step))
+            for k, v in frame.log.items():
+                if np.size(v) == 1:
+                    out.setdefault(k, []).append(np.asarray(v).reshape(-1)[0])
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def truncate_frames(path, keep: int) -> None:
+    """Keep only the first ``keep`` frames of the GSD file at ``path`` (rewritten atomically:
+    a new file beside it, then renamed). Used to drop frames written after the checkpoint a
+    run resumes from."""
+    hoomd = _gsd()
+    path = os.fspath(path)
+    with _open_read(path) as traj:
+        n = len(traj)
+        if keep >= n:
+            return
+        fd, tmp = tempfile.mkstemp(prefix=".edmd-gsd-", suffix=".gsd",
+                                   dir=os.path.dirname(os.path.abspath(path)))
+        os.close(fd)
+        try:
+            double = keep > 0 and traj[0].particles.position.dtype == np.float64
+            with hoomd.open(tmp, "w", **({"precision": "double"} if double else {})) as out:
+                for k in range(keep):
+                    out.append(traj[k])
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+
+class TrajectoryWriter:
+    """Append frames of States to a GSD file.
+
+    ``mode="w"`` creates (or overwrites) the file, ``"a"`` appends to an existing one (a resumed
+    run; it is created if missing). ``precision`` is ``"single"`` (default) or ``"double"``.
+    Use as a context manager or call :meth:`close`.
+    """
+
+    def __init__(self, path, mode: str = "w", precision: str = "single"):
+        if mode not in ("w", "a", "x"):
+            raise ValueError(f"mode must be 'w', 'a' or 'x', got {mode!r}")
+        if precision not in ("single", "double"):
+            raise ValueError(f"precision must be 'single' or 'double', got {precision!r}")
+        hoomd = _gsd()
+        self.path = os.fspath(path)
+        self.precision = precision
+        kw = {"precision": "double"} if precision == "double" else {}
+        try:
+            self._traj = hoomd.open(self.path, mode, **kw)
+        except (RuntimeError, ValueError) as exc:
+            raise TrajectoryError(f"cannot open {self.path} as a GSD trajectory: {exc}") from None
+
+    def append(self, state: State, collisions: int = 0, time: float | None = None,
+               log: dict | None = None) -> None:
+        """Write one frame: ``state`` at pair-collision count ``collisions`` and ``time``."""
+        self._traj.append(state_to_frame(state, collisions, time, log, self.precision))
+
+    def last_step(self) -> int | None:
+        """``configuration.step`` of the last frame (None if the file is empty)."""
+        n = len(self._traj)
+        return None if n == 0 else int(self._traj[n - 1].configuration.step)
+
+    def flush(self) -> None:
+        """Write buffered frames to disk."""
+        self._traj.flush()
+
+    def close(self) -> None:
+        if self._traj is not None:
+            self._traj.close()
+            self._traj = None
+
+    def __len__(self) -> int:
+        return len(self._traj)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,822 @@
+"""Runs as directories: the Python functions behind ``edmd run`` and ``edmd resume``.
+
+One run is one directory::
+
+    config.toml            the config as given (the file's text, verbatim)
+    config.resolved.json   every key with its value (defaults filled in), the edmd version, the
+                           --set overrides, derived values (box, collision targets) and resumes
+    thermo.csv             the thermo log (edmd.observe.ThermoLog), one row per thermo_every
+    trajectory.gsd         snapshots (edmd.io.trajectory): the first, one per snapshot_every, the last
+    subbox.csv             sub-box particle counts (when record.subbox_sides is set)
+    checkpoint.npz         exact state (edmd.Simulation.save), written atomically every
+                           checkpoint_every_minutes of wall time / checkpoint_every_collisions,
+                           on Ctrl-C or SIGTERM and at the end
+
+:func:`run_directory` starts a run, :func:`resume_directory` continues one — after an
+interruption or to a new length — bit-identically: a run interrupted and resumed ends in the same
+state, with the same thermo rows, as one run straight through. Recording instants are whole
+pair-collision counts (intervals given in collisions per particle are rounded to whole
+collisions), so they never depend on where a run was cut.
+
+Ctrl-C / SIGTERM during a run finish the current chunk (a fraction of a second), write the logs
+and a checkpoint, and return a :class:`RunResult` with ``status="interrupted"``; a second
+Ctrl-C stops at once (the last checkpoint stays valid). Files written after the last checkpoint
+(if the process was killed hard) are cut back to it on resume.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import logging
+import math
+import os
+import shlex
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import EdmdError, InvalidStateError, SimulationError
+from .io import config as _cfg
+from .io.config import Config, ConfigError, ConfigProblem
+from .observe import Observer
+
+__all__ = ["run_directory", "resume_directory", "build_state", "RunResult", "RunUsageError",
+           "OutputError", "CONFIG_FILE", "RESOLVED_FILE", "THERMO_FILE", "TRAJECTORY_FILE",
+           "SUBBOX_FILE", "CHECKPOINT_FILE"]
+
+log = logging.getLogger("edmd")
+
+CONFIG_FILE = "config.toml"
+RESOLVED_FILE = "config.resolved.json"
+THERMO_FILE = "thermo.csv"
+TRAJECTORY_FILE = "trajectory.gsd"
+SUBBOX_FILE = "subbox.csv"
+CHECKPOINT_FILE = "checkpoint.npz"
+LOCK_FILE = ".edmd.lock"
+RUNNER_STATE_VERSION = 1
+
+#: wall time per compiled chunk: the progress bar, signals and checkpoints are checked this often
+CHUNK_SECONDS = 0.25
+_MIN_CHUNK = 1000
+_MAX_CHUNK = 1 << 20
+
+
+class RunUsageError(EdmdError, ValueError):
+    """A run cannot start as asked: the directory already holds a run, holds none to resume,
+    the run is already as long as asked, ... (``edmd`` exits with code 2)."""
+
+
+class OutputError(RunUsageError):
+    """The output directory is not writable or its disk is too full (checked before a run)."""
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_directory` / :func:`resume_directory` did.
+
+    ``status`` is ``"finished"`` (the target length was reached) or ``"interrupted"`` (by the
+    signal named in ``signal``; the checkpoint holds the state at ``collisions``/``time``).
+    """
+
+    out_dir: str
+    status: str
+    collisions: int
+    time: float
+    collisions_per_particle: float
+    temperature: float
+    wall_seconds: float
+    signal: str | None = None
+    files: dict = field(default_factory=dict)
+
+    @property
+    def resume_command(self) -> str:
+        return f"edmd resume {_quote(self.out_dir)}"
+
+
+def _quote(path: str) -> str:
+    return shlex.quote(path)
+
+
+# ------------------------------------------------------------------------------- state building
+def _draw_diameters(sc: _cfg.SystemConfig) -> np.ndarray | float:
+    """The diameters of [system]: a float, or an array drawn with a stream of the seed that is
+    independent of the position and velocity streams of State.random."""
+    d = sc.diameters
+    if isinstance(d, float):
+        return d
+    rng = np.random.default_rng(np.random.SeedSequence(sc.seed, spawn_key=(1000,)))
+    if isinstance(d, _cfg.UniformDiameters):
+        return rng.uniform(d.min, d.max, sc.n) if d.max > d.min else np.full(sc.n, d.min)
+    n_large = int(round(d.fraction_large * sc.n))
+    out = np.full(sc.n, d.small)
+    out[rng.permutation(sc.n)[:n_large]] = d.large
+    return out
+
+
+def build_state(config: Config, text: str | None = None, source: str | None = None):
+    """The initial :class:`~edmd.State` a config describes (the same config and seed give the
+    same state, bit for bit). Raises :class:`ConfigError` if the [system] table asks for an
+    impossible state (box too small, packing fraction unreachable, ...); with the config's TOML
+    ``text`` the error names the line of ``box`` / ``packing_fraction``."""
+    from .state import State
+
+    sc = config.system
+    diam = _draw_diameters(sc)
+    if sc.masses == "volume":
+        masses = np.asarray(diam, np.float64) ** sc.dim
+    else:
+        masses = sc.masses
+    try:
+        return State.random(
+            sc.n, sc.dim, packing_fraction=sc.packing_fraction, box=sc.box,
+            temperature=sc.temperature, diameters=diam, masses=masses, seed=sc.seed,
+            velocity_distribution=sc.velocity_distribution, method=sc.placement)
+    except InvalidStateError as exc:
+        key = ("system", "box" if sc.box is not None else "packing_fraction")
+        line = _cfg.find_key_line(text, key) if text else None
+        if line is None and text:
+            line = _cfg.find_key_line(text, ("system",))
+        raise ConfigError([ConfigProblem(".".join(key), f"impossible system: {exc}", line,
+                                         source)], source) from None
+
+
+def _per_particle_to_collisions(c: float, n: int) -> int:
+    """Whole pair collisions for an interval of c collisions per particle (at least 1)."""
+    return max(1, int(round(c * n / 2.0)))
+
+
+def _check_record(config: Config, state, text: str | None = None,
+                  source: str | None = None) -> None:
+    sides = config.record.subbox_sides
+    if sides and max(sides) > float(state.box.min()):
+        line = _cfg.find_key_line(text, ("record", "subbox_sides")) if text else None
+        raise ConfigError([ConfigProblem(
+            "record.subbox_sides",
+            f"sub-box sides {sides} must not exceed the smallest box length "
+            f"{float(state.box.min()):.6g}", line, source)], source)
+
+
+# ------------------------------------------------------------------------------- files
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _atomic_write_text(path: str, text: str) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".edmd-", dir=d)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, _umask_mode())  # mkstemp makes 0600 files; use the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _check_writable(out_dir: str, need_bytes: int) -> None:
+    """Create ``out_dir`` and prove it writable (a real file is written, synced and removed);
+    check the disk has room for ``need_bytes``."""
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the output directory {out_dir}: {exc.strerror or exc}") from None
+    if not os.path.isdir(out_dir):
+        raise OutputError(f"{out_dir} exists and is not a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".edmd-write-test-", dir=out_dir)
+        try:
+            os.write(fd, b"edmd")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+            os.unlink(tmp)
+    except OSError as exc:
+        raise OutputError(
+            f"the output directory {out_dir} is not writable: {exc.strerror or exc}; "
+            "choose another with --out") from None
+    free = shutil.disk_usage(out_dir).free
+    if free < need_bytes:
+        raise OutputError(
+            f"not enough disk space in {out_dir}: the run needs about {_mb(need_bytes)} "
+            f"(trajectory, logs, checkpoint) but {_mb(free)} are free; free some space, record "
+            "fewer snapshots (record.snapshot_every) or choose another --out")
+
+
+def _mb(b: float) -> str:
+    return f"{b / 1e6:.1f} MB"
+
+
+def _estimate_bytes(config: Config, n: int, total_collisions: int | None) -> int:
+    per_frame = n * (12 + 12 + 12) + 512
+    c_total = (2.0 * total_collisions / n) if total_collisions else 0.0
+    frames = 2
+    if config.record.snapshot_every > 0 and c_total:
+        frames += int(c_total / config.record.snapshot_every)
+    rows = int(c_total / config.record.thermo_every) + 2 if c_total else 100
+    checkpoint = n * 8 * 30 + 4096
+    return int(frames * per_frame + rows * 400 + 2 * checkpoint + (1 << 20))
+
+
+@contextlib.contextmanager
+def _lock(out_dir: str):
+    """One process per run directory: a lock file holding the owner's pid (a stale one, whose
+    process is gone, is taken over)."""
+    path = os.path.join(out_dir, LOCK_FILE)
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            try:
+                with open(path) as f:
+                    pid = int(f.read().strip() or 0)
+            except (OSError, ValueError):
+                pid = 0
+            if pid and pid != os.getpid() and _alive(pid):
+                raise RunUsageError(
+                    f"{out_dir} is in use by another edmd process (pid {pid}); wait for it to "
+                    f"finish or stop it, or remove {path} if that process is not edmd") from None
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+    else:  # pragma: no cover - a race with another process
+        raise RunUsageError(f"could not lock {out_dir}")
+    with os.fdopen(fd, "w") as f:
+        f.write(str(os.getpid()))
+    try:
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _fmt(x) -> str:
+    """CSV cell text exactly as ThermoLog.to_csv writes it (floats by repr: exact)."""
+    if isinstance(x, (float, np.floating)):
+        return repr(float(x))
+    return str(int(x)) if isinstance(x, (int, np.integer)) else str(x)
+
+
+def _truncate_csv(path: str, rows: int) -> None:
+    """Keep the header and the first ``rows`` data rows of a CSV file (atomically)."""
+    if not os.path.exists(path):
+        return
+    with open(path, newline="") as f:
+        lines = f.readlines()
+    if len(lines) <= rows + 1:
+        return
+    _atomic_write_text(path, "".join(lines[: rows + 1]))
+
+
+# ------------------------------------------------------------------------------- recorders
+class _Recorders:
+    """The observers of a run and the files they stream to.
+
+    Every recording instant is a whole pair-collision count (``Every(collisions=K, start=S)``),
+    so a resumed run continues the same schedule exactly. Rows are appended to the CSV files and
+    frames to the GSD file after every chunk; the counts written are stored in the checkpoint so
+    that a resume can cut the files back to the checkpointed state.
+    """
+
+    def __init__(self, out_dir: str, config: Config, n: int, saved: dict | None = None):
+        from .io.trajectory import TrajectoryWriter
+        from .observe import Every, SubBoxCounter, ThermoLog
+
+        self.out_dir = out_dir
+        rec = config.record
+        saved = saved or {}
+        self.k_thermo = _per_particle_to_collisions(rec.thermo_every, n)
+        th = saved.get("thermo", {})
+        self.thermo = ThermoLog(Every(collisions=self.k_thermo, start=int(th.get("next", 0))))
+        if th.get("prev") is not None:
+            _set_thermo_prev(self.thermo, th["prev"])
+        self.thermo_written = 0  # rows of this session's ThermoLog already in the file
+        self.thermo_path = os.path.join(out_dir, THERMO_FILE)
+        self.thermo_rows = int(th.get("rows", 0))
+
+        self.traj_path = os.path.join(out_dir, TRAJECTORY_FILE)
+        sn = saved.get("snapshots", {})
+        self.frames = int(sn.get("frames", 0))
+        self.writer = TrajectoryWriter(self.traj_path, "a" if saved else "w")
+        self.last_frame_step = self.writer.last_step()
+        self.snapshots = None
+        if rec.snapshot_every > 0:
+            self.k_snap = _per_particle_to_collisions(rec.snapshot_every, n)
+            self.snapshots = _Snapshots(Every(collisions=self.k_snap, start=int(sn.get("next", 0))),
+                                        self)
+
+        self.subbox = None
+        self.subbox_path = os.path.join(out_dir, SUBBOX_FILE)
+        sb = saved.get("subbox", {})
+        self.subbox_rows = int(sb.get("rows", 0))
+        self.subbox_written = 0
+        if rec.subbox_sides:
+            self.k_sub = _per_particle_to_collisions(rec.subbox_every, n)
+            self.subbox = SubBoxCounter(Every(collisions=self.k_sub, start=int(sb.get("next", 0))),
+                                        rec.subbox_sides)
+
+    def attach(self, sim) -> None:
+        sim.attach(self.thermo)
+        if self.snapshots is not None:
+            sim.attach(self.snapshots)
+        if self.subbox is not None:
+            sim.attach(self.subbox)
+
+    def write_frame(self, sim) -> None:
+        if self.last_frame_step == sim.collisions:
+            return
+        self.writer.append(sim.state, sim.collisions, sim.time)
+        self.last_frame_step = sim.collisions
+        self.frames += 1
+
+    def flush(self, sync: bool = False) -> None:
+        """Append new thermo and sub-box rows to their files and flush the trajectory;
+        with ``sync`` also force them to disk (before a checkpoint)."""
+        n_new = len(self.thermo) - self.thermo_written
+        if n_new > 0:
+            rec = self.thermo.to_records()
+            new = rec[self.thermo_written:]
+            fresh = not os.path.exists(self.thermo_path) or self.thermo_rows == 0
+            with open(self.thermo_path, "w" if fresh else "a", newline="") as f:
+                w = csv.writer(f)
+                if fresh:
+                    w.writerow(self.thermo.columns)
+                for row in new:
+                    w.writerow([_fmt(x) for x in row.tolist()])
+            self.thermo_written += n_new
+            self.thermo_rows += n_new
+        if self.subbox is not None:
+            counts = self.subbox.counts
+            n_new = counts.shape[0] - self.subbox_written
+            if n_new > 0:
+                times, colls = self.subbox.times, self.subbox.collision_counts
+                fresh = not os.path.exists(self.subbox_path) or self.subbox_rows == 0
+                with open(self.subbox_path, "w" if fresh else "a", newline="") as f:
+                    w = csv.writer(f)
+                    if fresh:
+                        w.writerow(["time", "collisions"]
+                                   + [f"n_{s:g}" for s in self.subbox.sides])
+                    for k in range(self.subbox_written, counts.shape[0]):
+                        w.writerow([_fmt(float(times[k])), str(int(colls[k]))]
+                                   + [str(int(x)) for x in counts[k]])
+                self.subbox_written += n_new
+                self.subbox_rows += n_new
+        self.writer.flush()
+        if sync:
+            for path in (self.thermo_path, self.subbox_path, self.traj_path):
+                _fsync(path)
+
+    def state(self, sim) -> dict:
+        """What a resume needs, JSON-able (stored in the checkpoint's ``extra``)."""
+        out = {"thermo": {"next": int(self.thermo.next_trigger(sim)[0]), "rows": self.thermo_rows,
+                          "prev": _get_thermo_prev(self.thermo)},
+               "snapshots": {"frames": self.frames,
+                             "next": (int(self.snapshots.next_trigger(sim)[0])
+                                      if self.snapshots is not None else None)}}
+        if self.subbox is not None:
+            out["subbox"] = {"next": int(self.subbox.next_trigger(sim)[0]), "rows": self.subbox_rows}
+        return out
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def _fsync(path: str) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - e.g. a file system without fsync
+        pass
+    finally:
+        os.close(fd)
+
+
+def _get_thermo_prev(thermo):
+    """The ThermoLog's previous sample (needed for the pressure over the next interval)."""
+    if hasattr(thermo, "state_dict"):
+        return thermo.state_dict().get("prev")
+    prev = getattr(thermo, "_prev", None)
+    return None if prev is None else [float(prev[0]), int(prev[1]), float(prev[2]), float(prev[3])]
+
+
+def _set_thermo_prev(thermo, prev) -> None:
+    if hasattr(thermo, "load_state_dict"):
+        thermo.load_state_dict({"prev": prev})
+        return
+    thermo._prev = (float(prev[0]), int(prev[1]), float(prev[2]), float(prev[3]))
+
+
+class _Snapshots(Observer):
+    """Writes a trajectory frame at each instant of its trigger."""
+
+    def __init__(self, trigger, recorders: _Recorders):
+        super().__init__(trigger)
+        self._rec = recorders
+
+    def record(self, sim):
+        self._rec.write_frame(sim)
+
+
+# ------------------------------------------------------------------------------- signals
+class _StopRequest:
+    """SIGINT/SIGTERM handler: the first signal asks the run to stop after the current chunk;
+    a second SIGINT raises KeyboardInterrupt at once."""
+
+    def __init__(self):
+        self.signal: str | None = None
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        name = signal.Signals(signum).name
+        if self.signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signal = name
+        log.warning("%s received: finishing the current chunk, then writing the checkpoint and "
+                    "logs (Ctrl-C again to stop at once)", name)
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+
+
+# ------------------------------------------------------------------------------- progress
+class _Progress:
+    def __init__(self, enabled: bool, total_collisions: int | None, total_time: float | None,
+                 start_collisions: int, start_time: float, n: int):
+        self.bar = None
+        self.n = n
+        self.by_time = total_time is not None  # a time target usually ends the run
+        self.last = start_time if self.by_time else start_collisions
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:  # pragma: no cover - tqdm is a dependency
+            return
+        if self.by_time:
+            self.bar = tqdm(total=total_time, initial=start_time, unit="time", file=sys.stderr,
+                            dynamic_ncols=True, bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} "
+                                                           "[{elapsed}<{remaining}{postfix}]")
+        else:
+            self.bar = tqdm(total=total_collisions, initial=start_collisions, unit="coll",
+                            unit_scale=True, file=sys.stderr, dynamic_ncols=True)
+        self.t0, self.c0 = _time.perf_counter(), start_collisions
+
+    def update(self, sim) -> None:
+        if self.bar is None:
+            return
+        now = sim.time if self.by_time else sim.collisions
+        # the bar's own rate is collisions per second (or time per second) and its ETA
+        post = {"c": f"{sim.collisions_per_particle:.4g}/particle",
+                "T": f"{sim.state.temperature:.4g}"}
+        if self.by_time:
+            post["coll/s"] = f"{(sim.collisions - self.c0) / max(_time.perf_counter() - self.t0, 1e-9):.3g}"
+        self.bar.set_postfix(post, refresh=False)
+        self.bar.update(now - self.last)
+        self.last = now
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+# ------------------------------------------------------------------------------- the run loop
+def _exact_dt(now: float, target: float) -> float:
+    """A time step dt with fl(now + dt) == target (so a time stop lands exactly on the absolute
+    target whatever time the last chunk started at)."""
+    dt = target - now
+    for _ in range(64):
+        s = now + dt
+        if s == target:
+            return dt
+        dt = np.nextafter(dt, math.inf if s < target else -math.inf)
+    return target - now  # pragma: no cover
+
+
+def _reached(sim, target_c: int | None, target_t: float | None) -> bool:
+    return ((target_c is not None and sim.collisions >= target_c)
+            or (target_t is not None and sim.time >= target_t))
+
+
+def _loop(sim, rec: _Recorders, out_dir: str, config: Config, target_c, target_t, *,
+          progress: bool, wall_before: float) -> RunResult:
+    ck_path = os.path.join(out_dir, CHECKPOINT_FILE)
+    every_s = config.record.checkpoint_every_minutes * 60.0
+    every_c = config.record.checkpoint_every_collisions
+    t_start = _time.perf_counter()
+    last_ck_wall = t_start
+    next_ck_c = ((sim.collisions // every_c) + 1) * every_c if every_c else None
+    chunk = max(_MIN_CHUNK, min(_MAX_CHUNK, sim.n))
+
+    def checkpoint(status: str, sig: str | None = None):
+        rec.flush(sync=True)  # the files first: a checkpoint never refers to rows not on disk
+        extra = {"runner": {"version": RUNNER_STATE_VERSION, "status": status, "signal": sig,
+                            "target_collisions": target_c, "target_time": target_t,
+                            "wall_seconds": wall_before + _time.perf_counter() - t_start,
+                            **rec.state(sim)}}
+        sim.save(ck_path, extra=extra)
+        with contextlib.suppress(OSError):
+            os.chmod(ck_path, _umask_mode())
+
+    status, sig = "finished", None
+    stop = _StopRequest()
+    bar = None
+    try:
+        with stop:  # from here on a signal stops the run cleanly
+            if sim.collisions == 0:
+                checkpoint("running")  # a run killed at once can still be resumed
+            log.info("running %d particles (%dD) to %s in %s", sim.n, sim.dim,
+                     _describe_target(sim.n, target_c, target_t), out_dir)
+            bar = _Progress(progress, target_c, target_t, sim.collisions, sim.time, sim.n)
+            with _redirect_logging(bar):
+                while not _reached(sim, target_c, target_t):
+                    c_lim = chunk
+                    if target_c is not None:
+                        c_lim = min(c_lim, target_c - sim.collisions)
+                    if next_ck_c is not None:
+                        c_lim = min(c_lim, next_ck_c - sim.collisions)
+                    t_lim = _exact_dt(sim.time, target_t) if target_t is not None else None
+                    w0 = _time.perf_counter()
+                    c0 = sim.collisions
+                    sim.run(collisions=max(1, c_lim), time=t_lim)
+                    dw = _time.perf_counter() - w0
+                    done = sim.collisions - c0
+                    if dw > 0 and done > 0:
+                        want = done * CHUNK_SECONDS / dw
+                        chunk = int(max(_MIN_CHUNK, min(_MAX_CHUNK, 0.5 * chunk + 0.5 * want)))
+                    rec.flush()
+                    bar.update(sim)
+                    if stop.signal is not None:
+                        status, sig = "interrupted", stop.signal
+                        break
+                    wall = _time.perf_counter()
+                    by_c = next_ck_c is not None and sim.collisions >= next_ck_c
+                    if by_c or wall - last_ck_wall >= every_s:
+                        checkpoint("running")
+                        last_ck_wall = wall
+                        if by_c:
+                            next_ck_c = ((sim.collisions // every_c) + 1) * every_c
+                        log.debug("checkpoint at %d collisions", sim.collisions)
+                if status == "finished":
+                    rec.write_frame(sim)
+                checkpoint(status, sig)
+    except SimulationError:
+        rec.flush()  # keep what was recorded before the failure (cut back on a resume)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        rec.close()
+    wall_total = wall_before + _time.perf_counter() - t_start
+    st_temp = float(sim.state.temperature)
+    result = RunResult(out_dir=out_dir, status=status, collisions=sim.collisions, time=sim.time,
+                       collisions_per_particle=sim.collisions_per_particle,
+                       temperature=st_temp, wall_seconds=wall_total, signal=sig,
+                       files=_files(out_dir))
+    if status == "interrupted":
+        log.warning("stopped by %s at %d collisions (c = %.6g per particle, t = %.6g); the "
+                    "checkpoint and logs are written. Resume with:  %s", sig, sim.collisions,
+                    sim.collisions_per_particle, sim.time, result.resume_command)
+    else:
+        log.info("finished: %d collisions (c = %.6g per particle), t = %.6g, T = %.6g, "
+                 "%.1f s wall time", sim.collisions, sim.collisions_per_particle, sim.time,
+                 st_temp, wall_total)
+    return result
+
+
+@contextlib.contextmanager
+def _redirect_logging(bar: _Progress):
+    if bar.bar is None:
+        yield
+        return
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    with logging_redirect_tqdm(loggers=[log]):
+        yield
+
+
+def _describe_target(n, target_c, target_t) -> str:
+    parts = []
+    if target_c is not None:
+        parts.append(f"{target_c} collisions (c = {2.0 * target_c / n:.6g} per particle)")
+    if target_t is not None:
+        parts.append(f"time {target_t:.6g}")
+    return " or ".join(parts)
+
+
+def _files(out_dir: str) -> dict:
+    names = {"config": CONFIG_FILE, "resolved": RESOLVED_FILE, "thermo": THERMO_FILE,
+             "trajectory": TRAJECTORY_FILE, "subbox": SUBBOX_FILE, "checkpoint": CHECKPOINT_FILE}
+    return {k: os.path.join(out_dir, v) for k, v in names.items()
+            if os.path.exists(os.path.join(out_dir, v))}
+
+
+def _progress_enabled(progress: bool | None, quiet: bool) -> bool:
+    if quiet:
+        return False
+    if progress is not None:
+        return bool(progress)
+    return sys.stderr.isatty()
+
+
+# ------------------------------------------------------------------------------- public API
+def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
+                  progress: bool | None = None, overwrite: bool = False) -> RunResult:
+    """Run the simulation a config describes and leave it as files in ``out_dir``.
+
+    ``config`` is a path to a TOML file, a :class:`~edmd.io.config.Config` or a nested dict;
+    ``overrides`` are ``"key=value"`` strings (``edmd run --set``: dotted keys, TOML values).
+    Writes config.toml (the text as given), config.resolved.json, thermo.csv, trajectory.gsd,
+    subbox.csv (if sub-boxes are recorded) and checkpoint.npz (see the module docstring).
+    ``progress``: show a progress bar (default: when stderr is a terminal and not ``quiet``).
+    ``overwrite``: allow a directory that already holds a run (its files are replaced).
+
+    Returns a :class:`RunResult`; on SIGINT/SIGTERM it returns with ``status="interrupted"``
+    after writing the checkpoint, and :func:`resume_directory` continues the run. Raises
+    :class:`~edmd.io.config.ConfigError` for a bad config, :class:`RunUsageError` /
+    :class:`OutputError` for a directory that cannot be used, and
+    :class:`~edmd.errors.SimulationError` if the dynamics cannot continue (the checkpoint
+    written last stays valid).
+    """
+    from .simulation import Simulation
+
+    overrides = list(overrides or [])
+    if isinstance(config, Config):
+        cfg, text, source = config, None, "<Config>"
+        if overrides:
+            data = cfg.model_dump(mode="json")
+            cfg = _cfg.validate_data(data, overrides=_cfg.apply_overrides(data, overrides))
+    elif isinstance(config, dict):
+        data = json.loads(json.dumps(config))
+        applied = _cfg.apply_overrides(data, overrides)
+        cfg, text, source = _cfg.validate_data(data, overrides=applied), None, "<dict>"
+    else:
+        source = os.fspath(config)
+        cfg = _cfg.load_config(source, overrides)
+        with open(source, encoding="utf-8") as f:
+            text = f.read()
+    out_dir = os.fspath(out_dir)
+    if os.path.exists(os.path.join(out_dir, CHECKPOINT_FILE)) and not overwrite:
+        raise RunUsageError(
+            f"{out_dir} already holds a run (it has a {CHECKPOINT_FILE}); continue it with "
+            f"`edmd resume {out_dir}`, or choose another --out (or --force to overwrite it)")
+
+    state = build_state(cfg, text, source)
+    _check_record(cfg, state, text, source)
+    n = state.n
+    target_c = cfg.run.target_collisions(n)
+    target_t = cfg.run.time
+    _check_writable(out_dir, _estimate_bytes(cfg, n, target_c))
+    with _lock(out_dir):
+        for name in (THERMO_FILE, TRAJECTORY_FILE, SUBBOX_FILE, CHECKPOINT_FILE):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(os.path.join(out_dir, name))
+        _atomic_write_text(os.path.join(out_dir, CONFIG_FILE),
+                           text if text is not None else _cfg.dumps_toml(cfg))
+        resolved = _cfg.resolve(cfg)
+        resolved["overrides"] = overrides
+        resolved["source"] = source
+        resolved["derived"] = {
+            "box": state.box.tolist(), "packing_fraction": state.packing_fraction,
+            "number_density": state.number_density, "temperature": state.temperature,
+            "restitution_model": cfg.model.restitution_model().to_dict(),
+            "target_collisions": target_c, "target_time": target_t,
+            "thermo_every_collisions": _per_particle_to_collisions(cfg.record.thermo_every, n),
+            "snapshot_every_collisions": (_per_particle_to_collisions(cfg.record.snapshot_every, n)
+                                          if cfg.record.snapshot_every > 0 else None),
+            "subbox_every_collisions": (_per_particle_to_collisions(cfg.record.subbox_every, n)
+                                        if cfg.record.subbox_sides else None),
+            "rescale_every_collisions": (_per_particle_to_collisions(cfg.run.rescale_every, n)
+                                         if cfg.run.rescale_every > 0 else None),
+        }
+        resolved["resumes"] = []
+        _atomic_write_text(os.path.join(out_dir, RESOLVED_FILE), json.dumps(resolved, indent=2) + "\n")
+
+        rescale = resolved["derived"]["rescale_every_collisions"]
+        sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale)
+        rec = _Recorders(out_dir, cfg, n)
+        if rec.snapshots is None:
+            rec.write_frame(sim)  # the first frame; the last is written at the end
+        rec.attach(sim)
+        return _loop(sim, rec, out_dir, cfg, target_c, target_t,
+                     progress=_progress_enabled(progress, quiet), wall_before=0.0)
+
+
+def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
+                     collisions: int | None = None, time: float | None = None,
+                     quiet: bool = False, progress: bool | None = None) -> RunResult:
+    """Continue the run in ``out_dir`` from its checkpoint, bit-identically.
+
+    Without a length it runs to the length the run was started (or last resumed) with — the way
+    to finish an interrupted run. ``collisions_per_particle``, ``collisions`` or ``time`` set a
+    new *total* length (counted from the start of the run, not from now), e.g. to extend a
+    finished run; giving ``time`` alone removes a collision target and vice versa. Files
+    written after the checkpoint by a process that was killed are cut back to it first.
+    Returns a :class:`RunResult` like :func:`run_directory`.
+    """
+    from .simulation import Simulation
+
+    out_dir = os.fspath(out_dir)
+    ck = os.path.join(out_dir, CHECKPOINT_FILE)
+    res_path = os.path.join(out_dir, RESOLVED_FILE)
+    if not os.path.isdir(out_dir):
+        raise RunUsageError(f"there is no run directory {out_dir}")
+    if not os.path.exists(ck) or not os.path.exists(res_path):
+        missing = CHECKPOINT_FILE if not os.path.exists(ck) else RESOLVED_FILE
+        raise RunUsageError(f"{out_dir} holds no run to resume (no {missing}); start one with "
+                            "`edmd run CONFIG --out DIR`")
+    if collisions_per_particle is not None and collisions is not None:
+        raise RunUsageError("give a new length as collisions per particle or as collisions, "
+                            "not both")
+    for name, v in (("collisions_per_particle", collisions_per_particle), ("time", time)):
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise RunUsageError(f"{name} must be a positive number, got {v!r}")
+    if collisions is not None and (isinstance(collisions, bool) or not isinstance(collisions, int)
+                                   or collisions < 1):
+        raise RunUsageError(f"collisions must be a positive integer, got {collisions!r}")
+    with open(res_path, encoding="utf-8") as f:
+        resolved = json.load(f)
+    cfg = _cfg.config_from_resolved(resolved)
+    _check_writable(out_dir, 1 << 20)
+    with _lock(out_dir):
+        sim = Simulation.load(ck)
+        extra = sim.checkpoint_extra.get("runner")
+        if not extra or extra.get("version") != RUNNER_STATE_VERSION:
+            raise RunUsageError(f"{ck} was not written by `edmd run` (no runner state): load it "
+                                "with edmd.Simulation.load instead")
+        n = sim.n
+        target_c, target_t = extra["target_collisions"], extra["target_time"]
+        if collisions_per_particle is not None or collisions is not None or time is not None:
+            # a new length replaces the old one entirely
+            target_c = collisions
+            if collisions_per_particle is not None:
+                target_c = _per_particle_to_collisions(collisions_per_particle, n)
+            target_t = None if time is None else float(time)
+        if _reached(sim, target_c, target_t):
+            raise RunUsageError(
+                f"the run in {out_dir} is already at {sim.collisions} collisions (c = "
+                f"{sim.collisions_per_particle:.6g} per particle), t = {sim.time:.6g}, which "
+                f"reaches its target {_describe_target(n, target_c, target_t)}; give a longer "
+                f"total length, e.g. `edmd resume {_quote(out_dir)} --collisions-per-particle "
+                f"{2 * math.ceil(sim.collisions_per_particle) or 1}`")
+        # cut files back to the checkpoint (a hard kill may have left later rows/frames)
+        thermo_rows = int(extra["thermo"]["rows"])
+        _truncate_csv(os.path.join(out_dir, THERMO_FILE), thermo_rows)
+        if extra.get("subbox"):
+            _truncate_csv(os.path.join(out_dir, SUBBOX_FILE), int(extra["subbox"]["rows"]))
+        traj = os.path.join(out_dir, TRAJECTORY_FILE)
+        if os.path.exists(traj):
+            from .io.trajectory import truncate_frames
+
+            truncate_frames(traj, int(extra["snapshots"]["frames"]))
+        rec = _Recorders(out_dir, cfg, n, saved=extra)
+        rec.attach(sim)
+        resolved.setdefault("resumes", []).append(
+            {"from_collisions": sim.collisions, "from_time": sim.time,
+             "target_collisions": target_c, "target_time": target_t,
+             "edmd_version": _version()})
+        _atomic_write_text(res_path, json.dumps(resolved, indent=2) + "\n")
+        log.info("resuming %s at %d collisions (c = %.6g per particle), t = %.6g", out_dir,
+                 sim.collisions, sim.collisions_per_particle, sim.time)
+        return _loop(sim, rec, out_dir, cfg, target_c, target_t,
+                     progress=_progress_enabled(progress, quiet),
+                     wall_before=float(extra.get("wall_seconds", 0.0)))
+
+
+def _version() -> str:
+    import edmd
+
+    return edmd.__version__

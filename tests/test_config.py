@@ -1,0 +1,229 @@
+"""TOML run configs: defaults, the commented example, precise errors, overrides, resolve."""
+
+import glob
+import json
+import os
+
+import pytest
+
+from edmd.io.config import (Config, ConfigError, apply_overrides, config_from_resolved,
+                            dumps_toml, example_config, find_key_line, load_config,
+                            parse_config, resolve)
+
+EXAMPLES = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "examples", "configs",
+                                         "*.toml")))
+
+
+def problem(text, overrides=None):
+    with pytest.raises(ConfigError) as info:
+        parse_config(text, source="run.toml", overrides=overrides)
+    err = info.value
+    assert isinstance(err, ValueError)
+    return err
+
+
+def test_defaults_are_complete_and_documented():
+    c = Config()
+    assert c.system.n == 1000 and c.system.dim == 2
+    assert c.system.packing_fraction == 0.1 and c.system.box is None
+    assert c.model.restitution == 1.0
+    assert c.run.collisions_per_particle == 100.0
+    for table in Config.model_fields:
+        cls = Config.model_fields[table].annotation
+        for key, f in cls.model_fields.items():
+            assert f.description, f"{table}.{key} has no description"
+
+
+def test_example_parses_to_defaults_and_mentions_every_key():
+    text = example_config()
+    assert parse_config(text) == Config()
+    for table in Config.model_fields:
+        assert f"[{table}]" in text
+        for key in Config.model_fields[table].annotation.model_fields:
+            assert f"{key} = " in text, key
+    # every non-blank line is a comment, a table header or a key
+    for line in text.splitlines():
+        assert not line or line.startswith(("#", "[")) or " = " in line
+
+
+def test_empty_config_is_the_defaults():
+    assert parse_config("") == Config()
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=os.path.basename)
+def test_shipped_examples_are_valid(path):
+    cfg = load_config(path)
+    assert isinstance(cfg, Config)
+
+
+def test_examples_exist():
+    assert len(EXAMPLES) >= 4
+
+
+def test_resolve_round_trip_and_version():
+    import edmd
+
+    cfg = parse_config('[system]\nn = 50\ndiameters = { distribution = "uniform", min = 0.8, '
+                       'max = 1.2 }\n[model]\nrestitution = { model = "tc", eps = 0.8, tc = 1e-5 }')
+    r = resolve(cfg)
+    assert r["edmd_version"] == edmd.__version__
+    assert r["system"]["n"] == 50 and r["record"]["thermo_every"] == 1.0
+    json.dumps(r)  # JSON-able
+    assert config_from_resolved(json.loads(json.dumps(r))) == cfg
+    assert parse_config(dumps_toml(cfg)) == cfg
+
+
+def test_restitution_models():
+    from edmd.restitution import TC, Constant, Viscoelastic
+
+    m = parse_config("[model]\nrestitution = 0.9").model.restitution_model()
+    assert m == Constant(0.9)
+    m = parse_config('[model]\nrestitution = { model = "tc", eps = 0.7, tc = 1e-4 }')
+    assert m.model.restitution_model() == TC(0.7, 1e-4)
+    m = parse_config('[model]\nrestitution = { model = "viscoelastic", beta = 0.1 }')
+    assert m.model.restitution_model() == Viscoelastic(0.1)
+    m = parse_config('[model]\nrestitution = { model = "viscoelastic", eps_at = 0.9, speed = 2.0 }')
+    v = m.model.restitution_model()
+    assert v.restitution(2.0) == pytest.approx(0.9, abs=1e-12)
+
+
+def test_run_length_and_integer_for_float():
+    c = parse_config("[run]\ncollisions = 5000\n")
+    assert c.run.collisions_per_particle is None and c.run.target_collisions(100) == 5000
+    c = parse_config("[run]\ntime = 2\n")  # an integer is a valid float
+    assert c.run.time == 2.0 and c.run.target_collisions(100) is None
+    c = parse_config("[run]\ncollisions_per_particle = 3\n")
+    assert c.run.target_collisions(101) == 152
+
+
+# ---------------------------------------------------------------------------- error cases
+def test_unknown_key_suggests_closest_and_names_line():
+    err = problem("[system]\nn = 10\npackng_fraction = 0.2\n")
+    (p,) = err.problems
+    assert p.key == "system.packng_fraction" and p.line == 3
+    assert "unknown key" in p.message and "did you mean 'packing_fraction'" in p.message
+    assert "run.toml, line 3" in str(err)
+
+
+def test_unknown_table():
+    (p,) = problem("[sytem]\nn = 10\n").problems
+    assert p.key == "sytem" and p.line == 1 and "'system'" in p.message
+
+
+def test_unknown_key_inside_inline_table():
+    (p,) = problem('[system]\nn = 5\ndiameters = { distribution = "uniform", min = 0.8, '
+                   'max = 1.2, mean = 1.0 }\n').problems
+    assert p.key == "system.diameters.mean" and p.line == 3 and "unknown key" in p.message
+
+
+def test_wrong_type():
+    (p,) = problem('[system]\nn = "ten"\n').problems
+    assert p.key == "system.n" and p.line == 2
+    assert "expected an integer" in p.message and "'ten'" in p.message
+    (p,) = problem("[system]\nn = 10.5\n").problems
+    assert "expected an integer" in p.message
+    (p,) = problem("[record]\nthermo_every = true\n").problems
+    assert p.key == "record.thermo_every" and "expected a number" in p.message
+    (p,) = problem("system = 3\n").problems
+    assert p.key == "system" and "expected a table" in p.message
+
+
+def test_out_of_range():
+    (p,) = problem("[model]\nrestitution = 1.5\n").problems
+    assert p.key == "model.restitution" and p.line == 2 and "<= 1" in p.message
+    (p,) = problem("\n\n[system]\ntemperature = -1.0\n").problems
+    assert p.key == "system.temperature" and p.line == 4 and "> 0" in p.message
+    (p,) = problem("[record]\nsubbox_sides = [1.0, -2.0]\n").problems
+    assert p.key == "record.subbox_sides[1]" and p.line == 2
+    (p,) = problem("[system]\ntemperature = nan\n").problems
+    assert "finite" in p.message
+    (p,) = problem("[system]\ndim = 4\n").problems
+    assert p.key == "system.dim" and "2 or 3" in p.message
+    (p,) = problem("[system]\ndim = 3\npacking_fraction = 0.6\n").problems
+    assert p.key == "system.packing_fraction" and p.line == 3 and "3D" in p.message
+
+
+def test_both_packing_fraction_and_box():
+    (p,) = problem("[system]\npacking_fraction = 0.2\nbox = 20.0\n").problems
+    assert p.key == "system.box" and p.line == 3
+    assert "packing_fraction" in p.message and "not both" in p.message
+
+
+def test_other_inconsistent_pairs():
+    (p,) = problem("[run]\ncollisions = 100\ncollisions_per_particle = 2.0\n").problems
+    assert p.key == "run.collisions" and "not both" in p.message
+    (p,) = problem("[system]\nbox = [20.0, 20.0, 5.0]\n").problems
+    assert p.key == "system.box" and "2 numbers" in p.message
+    (p,) = problem('[system]\ndiameters = { distribution = "uniform", min = 1.2, max = 0.8 }\n'
+                   ).problems
+    assert p.key == "system.diameters.max" and p.line == 2
+
+
+def test_bad_model_tables():
+    (p,) = problem('[model]\nrestitution = { model = "tcc", eps = 0.9 }\n').problems
+    assert p.key == "model.restitution.model" and 'did you mean "tc"' in p.message
+    (p,) = problem('[model]\nrestitution = { model = "tc", eps = 0.9 }\n').problems
+    assert p.key == "model.restitution.tc" and "missing" in p.message
+    (p,) = problem('[model.restitution]\nmodel = "tc"\neps = 0.9\ntc = -1.0\n').problems
+    assert p.key == "model.restitution.tc" and p.line == 4
+    (p,) = problem('[model]\nrestitution = { model = "viscoelastic", eps_at = 0.9 }\n').problems
+    assert p.key == "model.restitution.speed"
+    (p,) = problem('[model]\nrestitution = { model = "viscoelastic", eps_at = 0.3, speed = 1.0 }'
+                   ).problems
+    assert p.key == "model.restitution.eps_at" and "0.583" in p.message
+
+
+def test_bad_choices_suggest():
+    (p,) = problem('[system]\nvelocity_distribution = "maxwel"\n').problems
+    assert "did you mean 'maxwell'" in p.message
+    (p,) = problem('[system]\nmasses = "vol"\n').problems
+    assert p.key == "system.masses" and "'volume'" in p.message
+
+
+def test_all_problems_reported_in_file_order():
+    err = problem("[system]\nn = 0\ntemperature = -1.0\n[record]\nthermo_evry = 1\n")
+    assert [p.line for p in err.problems] == [2, 3, 5]
+    assert "3 problems" in str(err)
+
+
+def test_not_toml():
+    (p,) = problem("[system]\nn = = 3\n").problems
+    assert "not valid TOML" in p.message and "line 2" in p.message
+
+
+def test_overrides():
+    c = parse_config("[system]\nn = 10\n", overrides=[
+        "system.n=50", "system.velocity_distribution=uniform",
+        "model.restitution={model='tc', eps=0.8, tc=1e-4}", "run.time=3"])
+    assert c.system.n == 50 and c.system.velocity_distribution == "uniform"
+    assert c.model.restitution.model == "tc" and c.run.time == 3.0
+    err = problem("[system]\nn = 10\n", overrides=["system.n=abc"])
+    (p,) = err.problems
+    assert p.origin == "--set system.n=abc" and p.line is None and p.key == "system.n"
+    with pytest.raises(ConfigError, match="key=value"):
+        apply_overrides({}, ["system.n"])
+    (p,) = problem("", overrides=["sytem.n=3"]).problems
+    assert "did you mean 'system'" in p.message
+
+
+def test_find_key_line():
+    text = ('# comment\n[system]\nn = 1\n"dim" = 2\n\n[model.restitution]\nmodel = "tc"\n'
+            '[record]\nsubbox_sides = [1.0,\n  2.0]\n')
+    assert find_key_line(text, ("system", "n")) == 3
+    assert find_key_line(text, ("system", "dim")) == 4
+    assert find_key_line(text, ("model", "restitution", "model")) == 7
+    assert find_key_line(text, ("model", "restitution", "eps")) == 6  # the table's header
+    assert find_key_line(text, ("record", "subbox_sides")) == 9
+    assert find_key_line(text, ("run", "time")) is None
+    assert find_key_line("system.n = 3\n", ("system", "n")) == 1
+
+
+def test_load_config_file(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text("[system]\nn = 7\n")
+    assert load_config(p).system.n == 7
+    p.write_text("[system]\nn = -7\n")
+    with pytest.raises(ConfigError, match=r"c\.toml, line 2: system\.n"):
+        load_config(p)
+    with pytest.raises(FileNotFoundError):
+        load_config(tmp_path / "missing.toml")
