@@ -393,6 +393,18 @@ class ThermoLog(Observer):
                          + list(self._TAIL) + [f"momentum_{c}" for c in comps]
                          + ["collision_rate"])
 
+    def state_dict(self) -> dict:
+        """What a resumed run needs to continue the log exactly: the previous sample (time,
+        collisions, virial sum, temperature), from which the next interval's pressure and
+        collision rate are computed. JSON-able."""
+        p = self._prev
+        return {"prev": None if p is None else [float(p[0]), int(p[1]), float(p[2]), float(p[3])]}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Inverse of :meth:`state_dict`."""
+        p = state.get("prev")
+        self._prev = None if p is None else (float(p[0]), int(p[1]), float(p[2]), float(p[3]))
+
     def record(self, sim):
         if self._columns is None:
             self._setup(sim)

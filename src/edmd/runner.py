@@ -419,17 +419,11 @@ def _fsync(path: str) -> None:
 
 def _get_thermo_prev(thermo):
     """The ThermoLog's previous sample (needed for the pressure over the next interval)."""
-    if hasattr(thermo, "state_dict"):
-        return thermo.state_dict().get("prev")
-    prev = getattr(thermo, "_prev", None)
-    return None if prev is None else [float(prev[0]), int(prev[1]), float(prev[2]), float(prev[3])]
+    return thermo.state_dict()["prev"]
 
 
 def _set_thermo_prev(thermo, prev) -> None:
-    if hasattr(thermo, "load_state_dict"):
-        thermo.load_state_dict({"prev": prev})
-        return
-    thermo._prev = (float(prev[0]), int(prev[1]), float(prev[2]), float(prev[3]))
+    thermo.load_state_dict({"prev": prev})
 
 
 class _Snapshots(Observer):
@@ -548,8 +542,6 @@ def _loop(sim, rec: _Recorders, out_dir: str, config: Config, target_c, target_t
                             "wall_seconds": wall_before + _time.perf_counter() - t_start,
                             **rec.state(sim)}}
         sim.save(ck_path, extra=extra)
-        with contextlib.suppress(OSError):
-            os.chmod(ck_path, _umask_mode())
 
     status, sig = "finished", None
     stop = _StopRequest()

@@ -366,6 +366,9 @@ class Simulation:
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
         d = os.path.dirname(os.path.abspath(path))
         fd, tmp = tempfile.mkstemp(prefix=".edmd-ckpt-", dir=d)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a checkpoint is an ordinary file
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, **arrays)
