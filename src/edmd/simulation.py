@@ -100,9 +100,11 @@ class Simulation:
         self.rescale_every = 0 if rescale_every is None else _nonneg_int(rescale_every, "rescale_every")
         if rescale_temperature is None:
             rescale_temperature = state.temperature
-        if not (math.isfinite(rescale_temperature) and rescale_temperature > 0):
+        if self.rescale_every and not (math.isfinite(rescale_temperature)
+                                       and rescale_temperature > 0):
             raise InvalidParameterError(
-                f"rescale_temperature must be positive and finite, got {rescale_temperature!r}")
+                f"rescale_temperature must be positive and finite, got {rescale_temperature!r}"
+                " (a state at rest cannot be rescaled: give rescale_temperature=)")
         self.rescale_temperature = float(rescale_temperature)
         self.rebase_every = (max(16 * n, 1 << 14) if rebase_every is None
                              else _nonneg_int(rebase_every, "rebase_every"))
