@@ -34,6 +34,19 @@ def _cell_index(x, box, ncell):
 
 
 @njit(cache=True)
+def _neighbour_cell(cc, m, ncell):
+    """Linear index of the m-th of the 3^d cells around cell coordinates cc (periodic)."""
+    c = 0
+    stride = 1
+    for k in range(ncell.shape[0]):
+        o = m % 3 - 1
+        m //= 3
+        c += ((cc[k] + o) % ncell[k]) * stride
+        stride *= ncell[k]
+    return c
+
+
+@njit(cache=True)
 def _pair_gap(r, i, xj, diam_i, diam_j, box):
     """Squared distance between r[i] and point xj (minimum image) and squared contact distance."""
     dim = box.shape[0]
@@ -86,16 +99,7 @@ def find_overlap(r, diam, box, rel_tol):
             ck = int(np.floor(r[i, k] / box[k] * ncell[k]))
             cc[k] = min(max(ck, 0), ncell[k] - 1)
         for m in range(noff):
-            c = 0
-            stride = 1
-            mm = m
-            for k in range(dim):
-                o = mm % 3 - 1
-                mm //= 3
-                ck = (cc[k] + o) % ncell[k]
-                c += ck * stride
-                stride *= ncell[k]
-            j = head[c]
+            j = head[_neighbour_cell(cc, m, ncell)]
             while j >= 0:
                 if j > i:
                     d2, s2 = _pair_gap(r, i, r[j], diam[i], diam[j], box)
@@ -152,15 +156,7 @@ def random_sequential_addition(diam, box, seed, max_attempts):
                 for m in range(noff):
                     if not ok:
                         break
-                    c = 0
-                    stride = 1
-                    mm = m
-                    for k in range(dim):
-                        o = mm % 3 - 1
-                        mm //= 3
-                        c += ((cc[k] + o) % ncell[k]) * stride
-                        stride *= ncell[k]
-                    j = head[c]
+                    j = head[_neighbour_cell(cc, m, ncell)]
                     while j >= 0:
                         d2, s2 = _pair_gap(r, j, x, diam[j], diam[i], box)
                         if d2 < s2:

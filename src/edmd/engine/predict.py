@@ -15,6 +15,16 @@ NO_EVENT = -1_000_000
 INF = np.inf
 
 
+@njit(cache=True, inline="always")
+def _periodic(c, n, length):
+    """Cell coordinate c wrapped into [0, n) and the image shift that goes with it."""
+    if c < 0:
+        return c + n, -length
+    if c >= n:
+        return c - n, length
+    return c, 0.0
+
+
 @njit(cache=True)
 def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc):
     """Store in (evt, evp, evc)[i] the earliest event of particle i after time t.
@@ -44,31 +54,11 @@ def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc):
         sz = 0.0
         cz = 0
         if dim == 3:
-            cz = cellc[i, 2] + oz - 1
-            if cz < 0:
-                cz += ncell[2]
-                sz = -box[2]
-            elif cz >= ncell[2]:
-                cz -= ncell[2]
-                sz = box[2]
+            cz, sz = _periodic(cellc[i, 2] + oz - 1, ncell[2], box[2])
         for oy in range(3):
-            cy = cellc[i, 1] + oy - 1
-            sy = 0.0
-            if cy < 0:
-                cy += ncell[1]
-                sy = -box[1]
-            elif cy >= ncell[1]:
-                cy -= ncell[1]
-                sy = box[1]
+            cy, sy = _periodic(cellc[i, 1] + oy - 1, ncell[1], box[1])
             for ox in range(3):
-                cx = cellc[i, 0] + ox - 1
-                sx = 0.0
-                if cx < 0:
-                    cx += ncell[0]
-                    sx = -box[0]
-                elif cx >= ncell[0]:
-                    cx -= ncell[0]
-                    sx = box[0]
+                cx, sx = _periodic(cellc[i, 0] + ox - 1, ncell[0], box[0])
                 c = cx + ncell[0] * (cy + ncell[1] * cz)
                 j = head[c]
                 while j >= 0:
