@@ -1,7 +1,9 @@
 """The ``edmd`` command (click). Every command is a thin layer over a documented function:
 ``edmd run`` is :func:`edmd.runner.run_directory`, ``edmd resume`` is
 :func:`edmd.runner.resume_directory`, ``edmd config --example`` is
-:func:`edmd.io.config.example_config`.
+:func:`edmd.io.config.example_config`, ``edmd analyze`` / ``plot`` / ``report`` are
+:func:`edmd.analyze.analyze_directory` / :func:`~edmd.analyze.plot_directory` /
+:func:`~edmd.analyze.report_directory`, ``edmd movie`` is :func:`edmd.movie.make_movie`.
 
 Exit codes: 0 success; 1 a run failed (e.g. inelastic collapse) or an internal error; 2 a usage
 or config error (bad option, bad config key or value, unusable directory); 130 / 143 a run
@@ -48,6 +50,9 @@ Examples:
   edmd run run.toml --set system.n=500 --set model.restitution=0.9
   edmd resume runs/a                      finish an interrupted run
   edmd resume runs/a --collisions-per-particle 400   extend it to c = 400
+  edmd analyze runs/a                     fits and figures -> runs/a/analysis.json
+  edmd movie runs/a --color density       runs/a/movie.mp4 and movie.gif
+  edmd report runs/a                      runs/a/report.html, self-contained
   edmd demo                               the demo study and its HTML report
   edmd info                               versions, Numba cache, CPU
 
@@ -135,6 +140,143 @@ def _finish(result, quiet: bool) -> None:
                    f"T = {result.temperature:.6g}, {result.wall_seconds:.1f} s")
 
 
+# ------------------------------------------------------------------- analyze, plot, movie, report
+def _run_dir(directory: str) -> str:
+    from .analyze import AnalysisError
+
+    if not os.path.isdir(directory):
+        raise AnalysisError(f"{directory!r} is not a directory")
+    if not os.path.exists(os.path.join(directory, "config.resolved.json")):
+        raise AnalysisError(f"{directory!r} is not a run directory (no config.resolved.json); "
+                            "make one with `edmd run CONFIG.toml --out DIR`")
+    return directory
+
+
+@cli.command("analyze", short_help="Run the analyses that fit a run -> analysis.json, figures.",
+             context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd analyze runs/a                 runs/a/analysis.json and runs/a/figures/*.png
+  edmd analyze runs/a --svg           SVG copies of the figures too
+  edmd analyze runs/a --no-figures    numbers only""")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--svg", is_flag=True, help="Also write SVG figures.")
+@click.option("--figures/--no-figures", default=True, show_default=True, help="Draw figures.")
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+def analyze_cmd(directory, svg, figures, quiet):
+    """Analyse the run in DIRECTORY: thermo plots; MB fit and thermalization time (elastic
+    runs); sub-box fluctuations (if subbox.csv exists); Haff's law and the cooling rate
+    (inelastic runs); g(r), clusters and local density of the last frame.
+
+    Writes DIRECTORY/analysis.json (values with standard errors as x and x_err; each
+    analysis has a status "ok", "skipped" or "failed" and a reason) and DIRECTORY/figures/.
+    """
+    from .analyze import analyze_directory
+
+    _setup_logging(quiet)
+    res = analyze_directory(_run_dir(directory), figures=figures, svg=svg)
+    if not quiet:
+        for k in ("thermo", "thermalization", "maxwell_boltzmann", "subbox", "cooling",
+                  "structure"):
+            e = res.get(k, {})
+            click.echo(f"{k + ':':<19} {e.get('status')}"
+                       + (f" ({e['reason']})" if e.get("reason") else ""))
+        click.echo(f"analysis: {os.path.join(os.path.abspath(directory), 'analysis.json')}")
+    failed = [k for k, v in res.items() if isinstance(v, dict) and v.get("status") == "failed"]
+    if failed:
+        raise click.exceptions.Exit(EXIT_FAILURE)
+
+
+@cli.command("plot", short_help="Only the figures of a run (thermo plots, snapshot).",
+             context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd plot runs/a          runs/a/figures/thermo_vs_collisions.png, ..., snapshot.png
+  edmd plot runs/a --svg    and SVG copies""")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--svg", is_flag=True, help="Also write SVG figures.")
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+def plot_cmd(directory, svg, quiet):
+    """Draw the thermo plots (T, E, Z, a2 against collisions per particle and time) and a
+    snapshot of the last frame into DIRECTORY/figures/, without fitting anything."""
+    from .analyze import plot_directory
+
+    _setup_logging(quiet)
+    paths = plot_directory(_run_dir(directory), svg=svg)
+    if not quiet:
+        for p in paths:
+            click.echo(p)
+    if not paths:
+        raise click.exceptions.Exit(EXIT_FAILURE)
+
+
+@cli.command("movie", short_help="A movie of the trajectory (mp4 and GIF).",
+             context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd movie runs/a                       runs/a/movie.mp4 and runs/a/movie.gif
+  edmd movie runs/a --color density --fps 12
+  edmd movie runs/a --out /tmp/a --max-frames 50   /tmp/a.mp4, /tmp/a.gif""")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--color", type=click.Choice(["speed", "density"]), default="speed",
+              show_default=True, help="Colour disks by |v - V_cm|/sqrt(T) or local density.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=8.0,
+              show_default=True, help="Frames per second.")
+@click.option("--max-frames", type=click.IntRange(min=1), default=150, show_default=True,
+              help="At most that many frames, evenly strided through the trajectory.")
+@click.option("--out", "-o", "out", type=click.Path(dir_okay=False), default=None,
+              help="Output path stem (default DIRECTORY/movie); .mp4 and .gif are added.")
+@click.option("--no-gif", is_flag=True, help="Only the mp4.")
+@click.option("--no-mp4", is_flag=True, help="Only the GIF.")
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+def movie_cmd(directory, color, fps, max_frames, out, no_gif, no_mp4, quiet):
+    """Draw the frames of DIRECTORY/trajectory.gsd, disks to scale, and write an mp4 (H.264,
+    needs the imageio-ffmpeg package: pip install 'edmd[movie]'; without it only the GIF is
+    written) and a GIF, which every browser plays (the report embeds it). 3D runs show the
+    cross-section with the mid-plane z = Lz/2."""
+    from .movie import MovieError, make_movie
+
+    _setup_logging(quiet)
+    if no_gif and no_mp4:
+        raise click.UsageError("--no-gif and --no-mp4 leave nothing to write")
+    d = _run_dir(directory)
+    if not os.path.exists(os.path.join(d, "trajectory.gsd")):
+        raise MovieError(f"{directory!r} has no trajectory.gsd")
+    res = make_movie(d, out=out, color=color, fps=fps, max_frames=max_frames, gif=not no_gif,
+                     mp4=not no_mp4)
+    for note in res["notes"]:
+        click.echo(f"edmd: {note}", err=True)
+    if not quiet:
+        for k in ("mp4", "gif"):
+            if res[k]:
+                click.echo(f"{k}: {os.path.abspath(res[k])} ({res['frames']} frames)")
+
+
+@cli.command("report", short_help="A self-contained HTML report of a run.",
+             context_settings=CONTEXT, epilog="""\b
+Examples:
+  edmd report runs/a                  runs/a/report.html (analyses and movie made if missing)
+  edmd report runs/a --reanalyze      redo the analyses first
+  edmd report runs/a --no-movie --out a.html""")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--out", "-o", "out", type=click.Path(dir_okay=False), default=None,
+              help="Output file (default DIRECTORY/report.html).")
+@click.option("--reanalyze", is_flag=True, help="Run the analyses again even if "
+                                                "analysis.json exists.")
+@click.option("--movie/--no-movie", default=True, show_default=True, help="Embed the movie GIF "
+                                                                          "(made if missing).")
+@click.option("--color", type=click.Choice(["speed", "density"]), default="speed",
+              show_default=True, help="Movie colouring, if the movie is made now.")
+@click.option("--quiet", "-q", is_flag=True, help="Print only where the report is.")
+def report_cmd(directory, out, reanalyze, movie, color, quiet):
+    """Write a self-contained HTML page (figures and movie embedded, no scripts, nothing to
+    fetch): the config, the thermo plots, the fits with their numbers, a snapshot and the
+    movie. Runs `edmd analyze` and `edmd movie` first where their outputs are missing."""
+    from .analyze import report_directory
+
+    _setup_logging(quiet)
+    path = report_directory(_run_dir(directory), out=out, reanalyze=reanalyze, movie=movie,
+                            color=color)
+    click.echo(f"report: {os.path.abspath(path)}")
+
+
 @cli.command("demo", short_help="Run the demo study and write its HTML report.",
              context_settings=CONTEXT, epilog="""\b
 Examples:
@@ -204,7 +346,7 @@ def system_info() -> dict:
                                                 f"({sys.executable})",
            "platform": platform.platform()}
     for dist in ("numpy", "numba", "llvmlite", "scipy", "matplotlib", "gsd", "pydantic", "click",
-                 "tqdm"):
+                 "tqdm", "pillow", "imageio-ffmpeg", "freud-analysis"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -251,7 +393,9 @@ def _cpu_name() -> str:
 # ------------------------------------------------------------------------------- entry point
 def main(argv=None) -> int:
     """The ``edmd`` console script: runs the click app and maps errors to exit codes."""
+    from .analyze import AnalysisError
     from .io.config import ConfigError
+    from .movie import MovieError
     from .runner import RunUsageError
 
     debug = bool(os.environ.get("EDMD_DEBUG"))
@@ -266,7 +410,7 @@ def main(argv=None) -> int:
     except click.exceptions.Abort:
         click.echo("edmd: aborted", err=True)
         return 130
-    except (ConfigError, RunUsageError) as e:
+    except (ConfigError, RunUsageError, AnalysisError, MovieError) as e:
         if debug:
             raise
         click.echo(f"edmd: error: {e}", err=True)

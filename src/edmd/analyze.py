@@ -1,0 +1,804 @@
+"""Analyses of a run directory (what ``edmd analyze``, ``edmd plot`` and ``edmd report`` do).
+
+:func:`analyze_directory` reads ``config.resolved.json``, ``thermo.csv``, ``trajectory.gsd`` and
+(if present) ``subbox.csv``, runs the analyses that fit the run and writes
+``DIR/analysis.json`` and figures into ``DIR/figures/``:
+
+``thermo``            always: T, kinetic energy, Z = PV/(NT), a2 against collisions per particle
+                      and against time; second-half means with block-average errors.
+``maxwell_boltzmann`` elastic runs: MB fit of |v|² of the last frame, and of the frames after
+                      thermalization (or the second half of the frames) pooled.
+``thermalization``    elastic runs that start far from equilibrium (equal-speed or uniform
+                      velocities, or a2 of the first row outside its equilibrium band): the
+                      first c after which the thermo log's a2 stays within 3 SE of a2_N for
+                      5 collisions per particle (:func:`edmd.analysis.thermalization.thermalization_time`).
+``subbox``            if ``subbox.csv`` exists: number fluctuations per side, and the
+                      1/ℓ → 0 extrapolation of S(0) with the theory value.
+``cooling``           inelastic runs: Haff fit T(t) = T0/(1 + t/t0)² with the theory t0 (constant
+                      or TC model with a nominal ε, one particle size and mass), −d ln T/dc with
+                      (1 − ε²)/d, a2 of the last frame with the DSMC value.
+``structure``         the last frame: g(r) (and the contact value), clusters (bond ≤ 1.1 σ_max),
+                      local density in cells of ≈ 5 σ.
+
+Every analysis records ``"status"``: ``"ok"``, ``"skipped"`` (with ``"reason"``: not applicable
+or too little data) or ``"failed"`` (with ``"reason"``: the error). Numbers with uncertainties
+are stored as ``x`` and ``x_err`` (standard errors); NaN and infinities are written as null.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import os
+import time as _time
+
+import numpy as np
+
+from .errors import EdmdError
+
+__all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
+           "ANALYSIS_FILE", "FIGURES_DIR"]
+
+_log = logging.getLogger("edmd.analyze")
+
+ANALYSIS_FILE = "analysis.json"
+FIGURES_DIR = "figures"
+
+
+class AnalysisError(EdmdError, ValueError):
+    """The directory is not a run directory (missing or unreadable files)."""
+
+
+class _Skip(Exception):
+    """An analysis does not apply or lacks data (the message is the recorded reason)."""
+
+
+# ----------------------------------------------------------------------------------- loading
+class Run:
+    """The files of one run directory, read lazily."""
+
+    def __init__(self, run_dir):
+        self.dir = os.fspath(run_dir)
+        if not os.path.isdir(self.dir):
+            raise AnalysisError(f"{self.dir!r} is not a directory")
+        path = os.path.join(self.dir, "config.resolved.json")
+        if not os.path.exists(path):
+            raise AnalysisError(f"{self.dir!r} is not a run directory: no config.resolved.json "
+                                "(make one with `edmd run CONFIG.toml --out DIR`)")
+        try:
+            with open(path) as f:
+                self.config = json.load(f)
+        except (OSError, ValueError) as e:
+            raise AnalysisError(f"cannot read {path}: {e}") from None
+        self.traj_path = os.path.join(self.dir, "trajectory.gsd")
+        self.thermo_path = os.path.join(self.dir, "thermo.csv")
+        self.subbox_path = os.path.join(self.dir, "subbox.csv")
+        sysc = self.config.get("system", {})
+        der = self.config.get("derived", {})
+        self.n = int(sysc.get("n"))
+        self.dim = int(sysc.get("dim", 2))
+        self.box = np.asarray(der.get("box") or sysc.get("box"), float)
+        self.eta = der.get("packing_fraction", sysc.get("packing_fraction"))
+        model = der.get("restitution_model") or {}
+        rest = self.config.get("model", {}).get("restitution", 1.0)
+        if not model:
+            model = ({"model": "constant", "eps": float(rest)} if isinstance(rest, (int, float))
+                     else dict(rest))
+        self.model = model
+        self.eps = model.get("eps")
+        self.elastic = model.get("model", "constant") == "constant" and self.eps == 1.0
+        self.monodisperse = (isinstance(sysc.get("diameters", 1.0), (int, float))
+                             and isinstance(sysc.get("masses", 1.0), (int, float)))
+        self.diameter = (float(sysc.get("diameters", 1.0))
+                         if isinstance(sysc.get("diameters", 1.0), (int, float)) else None)
+        self.mass = (float(sysc.get("masses", 1.0))
+                     if isinstance(sysc.get("masses", 1.0), (int, float)) else None)
+        self._thermo = None
+
+    @property
+    def thermo(self):
+        if self._thermo is None:
+            from .observe import ThermoLog
+
+            if not os.path.exists(self.thermo_path):
+                raise _Skip("no thermo.csv")
+            self._thermo = ThermoLog.read_csv(self.thermo_path)
+        return self._thermo
+
+    def frames(self, indices=None):
+        """States of the given frame indices (all by default)."""
+        import gsd.hoomd
+
+        from .io.trajectory import frame_to_state
+
+        if not os.path.exists(self.traj_path):
+            raise _Skip("no trajectory.gsd")
+        with gsd.hoomd.open(self.traj_path, "r") as traj:
+            n = len(traj)
+            idx = range(n) if indices is None else [i % n for i in indices]
+            return [frame_to_state(traj[i]) for i in idx]
+
+    def frame_log(self):
+        from .io.trajectory import read_log
+
+        if not os.path.exists(self.traj_path):
+            raise _Skip("no trajectory.gsd")
+        return read_log(self.traj_path)
+
+
+def load_run(run_dir) -> Run:
+    """The :class:`Run` of a directory (raises :class:`AnalysisError` if it is not one)."""
+    return Run(run_dir)
+
+
+# ----------------------------------------------------------------------------------- helpers
+def _clean(x):
+    """JSON-able with NaN/inf as None."""
+    from .analysis.result import _jsonable
+
+    x = _jsonable(x)
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    return x
+
+
+def _mean_err(x, blocks=10):
+    from .analysis.eos import block_average
+
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan
+    if x.size < 2 * blocks:
+        return block_average(x, None) if x.size > 1 else (float(x[0]), math.nan)
+    m, e = block_average(x, blocks)
+    return float(m), float(e)
+
+
+class _Figs:
+    def __init__(self, run: Run, formats):
+        self.dir = os.path.join(run.dir, FIGURES_DIR)
+        self.formats = tuple(formats)
+        self.paths: dict[str, list[str]] = {}
+
+    def save(self, fig, name: str) -> str:
+        os.makedirs(self.dir, exist_ok=True)
+        out = []
+        for ext in self.formats:
+            p = os.path.join(self.dir, f"{name}.{ext}")
+            fig.savefig(p, dpi=110)
+            out.append(p)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        self.paths[name] = out
+        return out[0]
+
+
+def _fig(nrows=1, ncols=1, size=(5.2, 3.8)):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(nrows, ncols, figsize=size, constrained_layout=True, squeeze=False)
+
+
+# ----------------------------------------------------------------------------------- analyses
+def _thermo(run: Run, figs: _Figs | None) -> dict:
+    th = run.thermo
+    if len(th) < 2:
+        raise _Skip(f"thermo.csv has {len(th)} row(s); need at least 2")
+    c, t = np.asarray(th["collisions_per_particle"]), np.asarray(th["time"])
+    T = np.asarray(th["temperature"])
+    E = np.asarray(th["kinetic_energy"])
+    Z = np.asarray(th["compressibility"])
+    a2 = np.asarray(th["a2"])
+    half = slice(len(c) // 2, None)
+    out = {"rows": int(len(c)), "collisions_per_particle": float(c[-1]), "time": float(t[-1]),
+           "temperature_initial": float(T[0]), "temperature_final": float(T[-1]),
+           "kinetic_energy_initial": float(E[0]), "kinetic_energy_final": float(E[-1]),
+           "energy_relative_change": float((E[-1] - E[0]) / E[0]) if E[0] else math.nan}
+    for name, arr in (("compressibility", Z), ("a2", a2), ("temperature", T)):
+        m, e = _mean_err(arr[half])
+        out[f"{name}_second_half"], out[f"{name}_second_half_err"] = m, e
+    if "dissipated_energy" in th.dtype.names:
+        out["dissipated_energy"] = float(th["dissipated_energy"][-1])
+    if run.elastic and run.eta is not None:
+        from .analysis import theory
+
+        try:
+            out["compressibility_theory"] = float(theory.reference_Z(run.eta, run.dim))
+        except Exception:  # pragma: no cover - out of the theory's range
+            pass
+    if figs is not None:
+        for xname, x, xl in (("collisions", c, "collisions per particle c"),
+                             ("time", t, "time t")):
+            fig, ax = _fig(2, 2, (8.5, 6.0))
+            cooling = not run.elastic and T[-1] > 0 and T[0] / max(T[-1], 1e-300) > 3
+            (ax[0, 0].semilogy if cooling else ax[0, 0].plot)(x, T, "C0-", lw=1)
+            ax[0, 0].set_ylabel("temperature T")
+            ax[0, 1].plot(x, E, "C1-", lw=1, label="kinetic energy")
+            if "dissipated_energy" in th.dtype.names and np.any(th["dissipated_energy"] != 0):
+                ax[0, 1].plot(x, th["dissipated_energy"], "C2--", lw=1, label="dissipated")
+                ax[0, 1].legend(fontsize=7)
+            ax[0, 1].set_ylabel("energy")
+            ax[1, 0].plot(x, Z, "C3.-", ms=2, lw=0.6)
+            if "compressibility_theory" in out:
+                ax[1, 0].axhline(out["compressibility_theory"], color="k", lw=0.8, ls="--",
+                                 label=f"theory Z = {out['compressibility_theory']:.4f}")
+                ax[1, 0].legend(fontsize=7)
+            ax[1, 0].set_ylabel("Z = PV / (N T)")
+            ax[1, 1].plot(x, a2, "C4.-", ms=2, lw=0.6)
+            ax[1, 1].axhline(0.0, color="k", lw=0.5, ls=":")
+            ax[1, 1].set_ylabel("Sonine coefficient a2")
+            for a in ax.ravel():
+                a.set_xlabel(xl)
+            fig.suptitle(f"thermo log: N = {run.n}, {run.dim}D, "
+                         f"η = {run.eta:.3g}, {_model_text(run)}" if run.eta is not None
+                         else "thermo log", fontsize=10)
+            figs.save(fig, f"thermo_vs_{xname}")
+    return out
+
+
+def _model_text(run: Run) -> str:
+    m = dict(run.model)
+    kind = m.pop("model", "constant")
+    if kind == "constant":
+        return "elastic" if m.get("eps") == 1.0 else f"ε = {m.get('eps'):g}"
+    return kind + " (" + ", ".join(f"{k} = {v:g}" if isinstance(v, (int, float)) else
+                                   f"{k} = {v}" for k, v in m.items()) + ")"
+
+
+def _thermalization(run: Run, figs) -> dict:
+    from .analysis import theory
+    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, RelaxationCriteria,
+                                          thermalization_time)
+
+    if not run.elastic:
+        raise _Skip("inelastic run: there is no equilibrium to thermalize to")
+    th = run.thermo
+    a2 = np.asarray(th["a2"], float)
+    c = np.asarray(th["collisions_per_particle"], float)
+    if a2.size < 3:
+        raise _Skip(f"thermo.csv has {a2.size} rows; need at least 3")
+    n, d = run.n, run.dim
+    se = A2_SE_COEFFICIENT[d] / math.sqrt(n)
+    a2n = float(theory.sonine_a2_finite_n(n, d))
+    vd = run.config.get("system", {}).get("velocity_distribution", "maxwell")
+    far = vd in ("equal_speed", "uniform") or abs(a2[0] - a2n) > 3.0 * se
+    if not far:
+        raise _Skip(f"the run starts in equilibrium (velocity_distribution = {vd!r}, a2 of the "
+                    f"first row within 3 SE of a2_N)")
+    nan = np.full(a2.size, math.nan)
+    crit = RelaxationCriteria(
+        times=np.asarray(th["time"], float), collisions_per_particle=c, n=n, dim=d,
+        temperature=np.asarray(th["temperature"], float), a2=a2, a2_err=se,
+        a2_equilibrium=a2n, kurtosis=nan, kurtosis_err=math.nan, h=nan, h_equilibrium=nan,
+        delta_h=nan, reduced_chi2=nan, chi2_p_value=nan)
+    res = thermalization_time(crit, 3.0, hold=DEFAULT_HOLD)
+    out = {"source": "thermo.csv a2", "initial_velocities": vd, "found": res.found,
+           "collisions_per_particle": res.collisions_per_particle, "time": res.time,
+           "collisions_per_particle_err": res.resolution,
+           "time_err": (float(res.time - crit.times[res.index - 1])
+                        if res.found and res.index > 0 else (0.0 if res.found else math.nan)),
+           "hold": res.hold, "band": res.band, "half_width": res.half_width,
+           "a2_equilibrium": a2n, "a2_err_per_sample": se, "leaves_later": res.leaves_later,
+           "note": ("errors are the sampling resolution (thermo_every); the thermalization "
+                    "time fluctuates between runs by more than that")}
+    if not res.found:
+        out["reason"] = (f"a2 never stayed within 3 SE of a2_N for {DEFAULT_HOLD:g} collisions "
+                         f"per particle before the end (c = {c[-1]:.3g}): run longer")
+    if figs is not None:
+        fig, ax = _fig()
+        res.plot(ax[0, 0])
+        ax[0, 0].set_title("thermalization from the thermo log's a2", fontsize=9)
+        figs.save(fig, "thermalization_a2")
+    return out
+
+
+def _mb(run: Run, figs, c_from: float | None) -> dict:
+    from .analysis.velocities import fit_maxwell_boltzmann
+
+    if not run.elastic:
+        raise _Skip("inelastic run: the velocities of a cooling gas are not Maxwellian "
+                    "(see cooling.a2)")
+    log = run.frame_log()
+    nf = len(log["step"])
+    if nf < 1:
+        raise _Skip("the trajectory has no frames")
+    c = np.asarray(log.get("collisions_per_particle", 2.0 * log["step"] / run.n), float)
+    last = run.frames([-1])[0]
+    if c[-1] < 1.0:
+        raise _Skip(f"the last frame is at c = {c[-1]:.3g} < 1 collision per particle")
+    fit = fit_maxwell_boltzmann(last.velocities, last.masses)
+    out = {"last_frame": _fit_dict(fit, c[-1])}
+    start = c_from if c_from is not None else c[nf // 2]
+    idx = [i for i in range(nf) if c[i] >= start and c[i] >= 1.0]
+    if figs is not None:
+        fig, ax = _fig()
+        fit.plot(ax[0, 0])
+        ax[0, 0].set_title(f"last frame, c = {c[-1]:.3g}", fontsize=9)
+        figs.save(fig, "mb_last_frame")
+    if len(idx) >= 2:
+        sts = run.frames(idx)
+        v = np.stack([s.velocities for s in sts])
+        pfit = fit_maxwell_boltzmann(v, last.masses)
+        out["pooled"] = _fit_dict(pfit, None)
+        out["pooled"].update({"frames": len(idx), "from_collisions_per_particle": float(c[idx[0]]),
+                              "frames_from": ("thermalization" if c_from is not None
+                                              else "second half of the frames"),
+                              "note": "the error assumes independent frames"})
+        if figs is not None:
+            fig, ax = _fig()
+            pfit.plot(ax[0, 0])
+            ax[0, 0].set_title(f"{len(idx)} frames pooled, c ≥ {c[idx[0]]:.3g}", fontsize=9)
+            figs.save(fig, "mb_pooled")
+    else:
+        out["pooled"] = {"status": "skipped",
+                         "reason": f"{len(idx)} frame(s) after c = {start:.3g}; need 2"}
+    return out
+
+
+def _fit_dict(fit, c):
+    d = {"temperature": fit.temperature, "temperature_err": fit.temperature_err,
+         "reduced_chi2": fit.reduced_chi2, "chi2": fit.chi2, "dof": fit.dof,
+         "p_value": fit.p_value, "ks_statistic": fit.ks_statistic, "ks_p_value": fit.ks_p_value,
+         "n_samples": fit.n_samples}
+    if c is not None:
+        d["collisions_per_particle"] = float(c)
+    return d
+
+
+def _subbox(run: Run, figs, c_from) -> dict:
+    from .analysis.fluctuations import extrapolate_compressibility, subbox_fluctuations
+
+    if not os.path.exists(run.subbox_path):
+        raise _Skip("no subbox.csv (set record.subbox_sides to record sub-box counts)")
+    with open(run.subbox_path, newline="") as f:
+        rows = list(csv.reader(f))
+    if len(rows) < 2:
+        raise _Skip("subbox.csv has no data rows")
+    header = rows[0]
+    cols = [i for i, h in enumerate(header) if h.startswith("n_")]
+    sides = [float(header[i][2:]) for i in cols]
+    data = np.array([[float(r[i]) for i in cols] for r in rows[1:]])
+    coll = np.array([float(r[header.index("collisions")]) for r in rows[1:]])
+    cpp = 2.0 * coll / run.n
+    dropped = 0
+    if c_from is not None:
+        keep = cpp >= c_from
+        dropped = int((~keep).sum())
+        data = data[keep]
+    s = data.shape[0]
+    if s < 4:
+        raise _Skip(f"{s} sub-box samples (after thermalization); need at least 4")
+    nb = int(min(20, s // 2))
+    res = subbox_fluctuations(data, sides, run.box, run.n, n_blocks=nb, dim=run.dim)
+    out = {"sides": res.sides, "samples": s, "dropped_before_thermalization": dropped,
+           "n_blocks": res.n_blocks, "mean_count": res.mean_count,
+           "mean_count_err": res.mean_count_err, "expected_count": res.expected_count,
+           "relative_std": res.relative_std, "relative_std_err": res.relative_std_err,
+           "study_sigma": res.study_sigma, "study_sigma_err": res.study_sigma_err,
+           "var_over_mean": res.var_over_mean, "var_over_mean_err": res.var_over_mean_err,
+           "structure_factor": res.structure_factor,
+           "structure_factor_err": res.structure_factor_err,
+           "note": "samples are counted as in time order; errors are block jackknife"}
+    ext = None
+    for kw, note in (({"min_side": 10.0, "max_fraction": 0.3}, "recommended range"),
+                     ({"min_side": 0.0, "max_fraction": 0.5},
+                      "all sides with f ≤ 0.5 (outside the recommended ℓ ≥ 10σ, f ≤ 0.3)")):
+        try:
+            ext = extrapolate_compressibility(res, eta=run.eta if run.monodisperse else None,
+                                              **kw)
+            break
+        except EdmdError:
+            continue
+    if ext is not None:
+        e = ext.to_dict()
+        out["extrapolation"] = {k: v for k, v in e.items()
+                                if not isinstance(v, (list, np.ndarray)) or k in ("sides",)}
+        out["extrapolation"]["used"] = note
+    else:
+        out["extrapolation"] = {"status": "skipped",
+                                "reason": "fewer than two usable sides for the 1/ℓ fit"}
+    if figs is not None:
+        fig, ax = _fig(1, 2, (9.0, 3.8))
+        res.plot(ax[0, 0], which="relative")
+        res.plot(ax[0, 1], which="structure_factor")
+        figs.save(fig, "subbox_fluctuations")
+    return out
+
+
+def _cooling(run: Run, figs) -> dict:
+    from .analysis import theory
+    from .analysis.cooling import (cooling_rate_per_collision, haff_fit, haff_theory_t0,
+                                   sonine_a2)
+
+    if run.elastic:
+        raise _Skip("elastic run (ε = 1): no cooling")
+    th = run.thermo
+    t = np.asarray(th["time"], float)
+    T = np.asarray(th["temperature"], float)
+    c = np.asarray(th["collisions_per_particle"], float)
+    ok = np.isfinite(T) & (T > 0)
+    if ok.sum() < 4:
+        raise _Skip(f"{int(ok.sum())} thermo rows with T > 0; need at least 4")
+    out = {"model": dict(run.model)}
+    eps = run.eps if run.model.get("model") in ("constant", "tc") else None
+    t0_th = None
+    notes = []
+    if eps is not None and run.monodisperse and run.eta is not None:
+        try:
+            t0_th = haff_theory_t0(eps, run.eta, T0=float(T[0]), mass=run.mass,
+                                   diameter=run.diameter, dim=run.dim)
+        except Exception as e:  # noqa: BLE001 - recorded
+            notes.append(f"no theory t0: {e}")
+    else:
+        notes.append("no theory t0: needs a constant or TC ε and one particle size and mass")
+    hf = haff_fit(t[ok], T[ok], t0_theory=t0_th)
+    out["haff"] = {"T0": hf.T0, "T0_err": hf.T0_err, "t0": hf.t0, "t0_err": hf.t0_err,
+                   "chi2_per_dof": hf.chi2_per_dof, "t0_theory": t0_th,
+                   "t0_ratio": hf.t0_ratio,
+                   "note": "fit errors of one run are optimistic (correlated residuals)"}
+    c_ok = c[ok]
+    c_min = 2.0 if c_ok[-1] > 10.0 else 0.0
+    try:
+        cr = cooling_rate_per_collision(c_ok, T[ok], c_min=c_min, eps=eps, dim=run.dim)
+        out["cooling_rate_per_collision"] = {"rate": cr.rate, "rate_err": cr.rate_err,
+                                             "rate_ols": cr.rate_ols, "c_min": cr.c_min,
+                                             "theory": cr.theory, "dsmc": cr.dsmc}
+    except EdmdError as e:
+        cr = None
+        out["cooling_rate_per_collision"] = {"status": "skipped", "reason": str(e)}
+    try:
+        last = run.frames([-1])[0]
+        if last.temperature > 0:
+            sa = sonine_a2(last.velocities, last.masses)
+            out["a2_last_frame"] = {"a2": sa.a2, "a2_err": sa.a2_err, "n": sa.n}
+            if eps is not None:
+                try:
+                    out["a2_last_frame"]["dsmc"] = float(theory.sonine_a2_dsmc(eps, run.dim))
+                except ValueError:
+                    out["a2_last_frame"]["van_noije_ernst"] = float(
+                        theory.sonine_a2_van_noije_ernst(eps, run.dim))
+    except _Skip as e:
+        out["a2_last_frame"] = {"status": "skipped", "reason": str(e)}
+    if notes:
+        out["notes"] = notes
+    if figs is not None:
+        n_ax = 2 if cr is not None else 1
+        fig, ax = _fig(1, n_ax, (4.6 * n_ax, 3.8))
+        hf.plot(ax[0, 0])
+        ax[0, 0].set_title("Haff's law", fontsize=9)
+        if cr is not None:
+            cr.plot(ax[0, 1])
+            ax[0, 1].set_title("cooling per collision", fontsize=9)
+        figs.save(fig, "cooling_haff")
+    return out
+
+
+def _structure(run: Run, figs) -> dict:
+    from .analysis.structure import (clusters, contact_value_from_gr, local_density,
+                                     radial_distribution)
+    from .movie import draw_snapshot
+
+    st = run.frames([-1])[0]
+    log = run.frame_log()
+    c_last = float(np.asarray(log.get("collisions_per_particle", [math.nan]))[-1])
+    if st.n < 2:
+        raise _Skip("fewer than 2 particles")
+    dmax = float(st.diameters.max())
+    half = 0.5 * float(st.box.min())
+    out = {"frame": "last", "collisions_per_particle": c_last,
+           "note": "a frame taken at a collision count has its last colliding pair at contact"}
+    dr = 0.05 * dmax
+    gr = radial_distribution(st.positions, st.box, dr=dr, r_max=min(half, 5.0 * dmax + dr)
+                             * (1 - 1e-9))
+    out["rdf"] = {"dr": dr, "r_max": float(gr.edges[-1]), "peak_r": float(gr.r[np.argmax(gr.g)]),
+                  "peak_g": float(np.max(gr.g))}
+    if run.monodisperse and gr.edges[-1] > 1.2 * dmax:
+        try:
+            cv = contact_value_from_gr(gr, sigma=dmax, width=0.3 * dmax, order=1)
+            out["rdf"]["contact_value"], out["rdf"]["contact_value_err"] = cv.value, cv.error
+        except EdmdError as e:
+            out["rdf"]["contact_value_reason"] = str(e)
+    cut = 1.1 * dmax
+    if cut < half:
+        cl = clusters(st.positions, st.box, cut)
+        out["clusters"] = {"cutoff": cut, "n_clusters": cl.n_clusters, "largest": cl.largest,
+                           "mean_size": cl.mean_size,
+                           "weight_average_size": cl.weight_average_size}
+    else:
+        out["clusters"] = {"status": "skipped", "reason": "box smaller than 2.2 σ"}
+    cell = min(5.0 * dmax, float(st.box.min()))
+    ld = local_density(st.positions, st.box, cell)
+    out["local_density"] = {"cell": ld.cell, "shape": list(ld.shape),
+                            "mean_density": ld.mean_density, "contrast": ld.contrast,
+                            "fluctuation": ld.fluctuation}
+    if figs is not None:
+        fig, ax = _fig(1, 2, (9.0, 3.8))
+        gr.plot(ax[0, 0])
+        ax[0, 0].set_title("g(r), last frame", fontsize=9)
+        ld.plot(ax[0, 1])
+        ax[0, 1].set_title(f"local density, cells {ld.cell[0]:.3g}σ", fontsize=9)
+        figs.save(fig, "structure")
+        fig, ax = _fig(1, 1, (5.6, 4.8))
+        draw_snapshot(st, ax[0, 0], "speed", title=f"last frame, c = {c_last:.3g}")
+        figs.save(fig, "snapshot")
+    return out
+
+
+# ----------------------------------------------------------------------------------- driver
+def _attempt(results, name, fn, *args):
+    t0 = _time.perf_counter()
+    try:
+        r = fn(*args)
+        r = {"status": "ok", **r}
+    except _Skip as e:
+        r = {"status": "skipped", "reason": str(e)}
+    except (EdmdError, ValueError, ArithmeticError, RuntimeError, OSError, KeyError,
+            IndexError) as e:
+        if os.environ.get("EDMD_DEBUG"):
+            raise
+        r = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+        _log.warning("%s analysis failed: %s", name, r["reason"])
+    r["seconds"] = round(_time.perf_counter() - t0, 3)
+    results[name] = r
+    return r
+
+
+def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
+                      write: bool = True) -> dict:
+    """Run the analyses that fit the run in ``run_dir``; write ``analysis.json`` and figures.
+
+    Parameters
+    ----------
+    run_dir : a directory written by :func:`edmd.runner.run_directory`.
+    figures : draw PNG figures into ``run_dir/figures/``; ``svg`` adds SVG copies.
+    write : write ``run_dir/analysis.json`` (atomically).
+
+    Returns the analysis dict (as written): ``run`` (n, dim, η, model, elastic), ``figures``
+    (name → paths relative to ``run_dir``), and one entry per analysis — ``thermo``,
+    ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``structure`` — each
+    with ``status`` ("ok", "skipped" or "failed") and, unless ok, ``reason``.
+    """
+    import edmd
+
+    run = load_run(run_dir)
+    figs = _Figs(run, ("png", "svg") if svg else ("png",)) if figures else None
+    res: dict = {}
+    _attempt(res, "thermo", _thermo, run, figs)
+    th = _attempt(res, "thermalization", _thermalization, run, figs)
+    c_from = (th.get("collisions_per_particle") if th.get("status") == "ok" and th.get("found")
+              else None)
+    _attempt(res, "maxwell_boltzmann", _mb, run, figs, c_from)
+    _attempt(res, "subbox", _subbox, run, figs, c_from)
+    _attempt(res, "cooling", _cooling, run, figs)
+    _attempt(res, "structure", _structure, run, figs)
+    out = {"edmd_version": edmd.__version__, "run_dir": os.path.abspath(run.dir),
+           "run": {"n": run.n, "dim": run.dim, "packing_fraction": run.eta,
+                   "box": run.box, "model": run.model, "elastic": run.elastic},
+           **res,
+           "figures": ({k: [os.path.relpath(p, run.dir) for p in v]
+                        for k, v in figs.paths.items()} if figs else {})}
+    out = _clean(out)
+    if write:
+        path = os.path.join(run.dir, ANALYSIS_FILE)
+        tmp = path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(out, f, indent=1, allow_nan=False)
+        os.replace(tmp, path)
+    return out
+
+
+def plot_directory(run_dir, *, svg: bool = False) -> list[str]:
+    """Only the figures of a run (thermo plots and a snapshot of the last frame), without the
+    fits; returns their paths."""
+    from .movie import draw_snapshot
+
+    run = load_run(run_dir)
+    figs = _Figs(run, ("png", "svg") if svg else ("png",))
+    try:
+        _thermo(run, figs)
+    except _Skip as e:
+        _log.warning("no thermo plots: %s", e)
+    try:
+        st = run.frames([-1])[0]
+        fig, ax = _fig(1, 1, (5.6, 4.8))
+        draw_snapshot(st, ax[0, 0], "speed", title="last frame")
+        figs.save(fig, "snapshot")
+    except _Skip as e:
+        _log.warning("no snapshot: %s", e)
+    return [p for v in figs.paths.values() for p in v]
+
+
+# ----------------------------------------------------------------------------------- report
+def _flatten(d, prefix=""):
+    out = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.extend(_flatten(v, key + "."))
+        else:
+            out.append((key, json.dumps(v) if isinstance(v, (list, dict)) or v is None else v))
+    return out
+
+
+def _pm(x, e, digits=4):
+    if x is None:
+        return "n/a"
+    if e is None or (isinstance(e, float) and not math.isfinite(e)):
+        return f"{x:.{digits}g}"
+    return f"{x:.{digits}g} ± {e:.2g}"
+
+
+def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool = True,
+                     color: str = "speed", fps: float = 8.0) -> str:
+    """Write a self-contained HTML report of the run in ``run_dir`` (default
+    ``run_dir/report.html``): the config, the thermo plots, the fits with their numbers, a
+    snapshot and the movie (GIF). Runs :func:`analyze_directory` if ``analysis.json`` is missing
+    (or ``reanalyze``) and :func:`edmd.movie.make_movie` if ``movie.gif`` is missing. Returns
+    the report's path."""
+    from .movie import make_movie
+    from .report import Section, write_report
+
+    run = load_run(run_dir)
+    apath = os.path.join(run.dir, ANALYSIS_FILE)
+    a = None
+    if not reanalyze and os.path.exists(apath):
+        with open(apath) as f:
+            a = json.load(f)
+        missing = [p for v in a.get("figures", {}).values() for p in v
+                   if not os.path.exists(os.path.join(run.dir, p))]
+        if missing:
+            a = None
+    if a is None:
+        a = analyze_directory(run.dir)
+    fig = {k: os.path.join(run.dir, v[0]) for k, v in a.get("figures", {}).items() if v}
+
+    def figs(*names):
+        return [fig[n] for n in names if n in fig]
+
+    def status(key):
+        e = a.get(key, {})
+        return e.get("status"), e.get("reason", "")
+
+    sections = []
+    cfg_text = ""
+    cpath = os.path.join(run.dir, "config.toml")
+    if os.path.exists(cpath):
+        with open(cpath) as f:
+            cfg_text = f.read()
+    rows = [[k, v] for k, v in _flatten({k: run.config[k] for k in
+                                          ("system", "model", "run", "record")
+                                          if k in run.config})]
+    sections.append(Section("Configuration",
+                            ["config.toml as given: " + " | ".join(
+                                ln.strip() for ln in cfg_text.splitlines()
+                                if ln.strip() and not ln.strip().startswith("#"))]
+                            if cfg_text else [],
+                            table={"columns": ["key", "value (resolved)"], "rows": rows}))
+    t = a.get("thermo", {})
+    if t.get("status") == "ok":
+        text = [f"{t['rows']} rows to c = {t['collisions_per_particle']:.4g} collisions per "
+                f"particle, t = {t['time']:.4g}. T: {t['temperature_initial']:.4g} → "
+                f"{t['temperature_final']:.4g}; relative change of the kinetic energy "
+                f"{t['energy_relative_change']:.3g}."]
+        trows = [["Z = PV/(NT), second half", _pm(t.get("compressibility_second_half"),
+                                                  t.get("compressibility_second_half_err"))],
+                 ["a2, second half", _pm(t.get("a2_second_half"), t.get("a2_second_half_err"))],
+                 ["T, second half", _pm(t.get("temperature_second_half"),
+                                        t.get("temperature_second_half_err"))]]
+        if t.get("compressibility_theory") is not None:
+            trows.append(["Z, theory (equation of state)", f"{t['compressibility_theory']:.4g}"])
+        sections.append(Section("Thermo log", text, figs("thermo_vs_collisions",
+                                                         "thermo_vs_time"),
+                                {"columns": ["quantity", "value"], "rows": trows}))
+    else:
+        sections.append(Section("Thermo log", [f"skipped: {t.get('reason', '')}"]))
+
+    th = a.get("thermalization", {})
+    if th.get("status") == "ok":
+        txt = ([f"Thermalized at c = {_pm(th['collisions_per_particle'], th['collisions_per_particle_err'])}"
+                f" collisions per particle, t = {_pm(th['time'], th['time_err'])} (a2 within "
+                f"{th['band']:g} SE of a2_N = {th['a2_equilibrium']:.4g} for {th['hold']:g} "
+                "collisions per particle; errors are the sampling resolution)."]
+               if th.get("found") else [th.get("reason", "not thermalized")])
+        sections.append(Section("Thermalization", txt, figs("thermalization_a2")))
+    mb = a.get("maxwell_boltzmann", {})
+    if mb.get("status") == "ok":
+        rows = []
+        for key, label in (("last_frame", "last frame"), ("pooled", "pooled frames")):
+            e = mb.get(key, {})
+            if "temperature" in e:
+                rows.append([label, e["n_samples"], _pm(e["temperature"], e["temperature_err"]),
+                             _pm(e["reduced_chi2"], None), _pm(e["p_value"], None, 3),
+                             _pm(e["ks_p_value"], None, 3)])
+        sections.append(Section("Maxwell–Boltzmann fit", [
+            "Maximum-likelihood MB fit of |v|²; χ² over bins with ≥ 5 expected counts."],
+            figs("mb_last_frame", "mb_pooled"),
+            {"columns": ["sample", "velocities", "T", "χ²/ν", "p", "KS p"], "rows": rows}))
+    sb = a.get("subbox", {})
+    if sb.get("status") == "ok":
+        rows = [[s, _pm(m, me), _pm(r, re_), _pm(f, fe)] for s, m, me, r, re_, f, fe in
+                zip(sb["sides"], sb["mean_count"], sb["mean_count_err"], sb["relative_std"],
+                    sb["relative_std_err"], sb["structure_factor"], sb["structure_factor_err"])]
+        ext = sb.get("extrapolation", {})
+        txt = [f"{sb['samples']} samples."]
+        if "intercept" in ext:
+            txt.append(f"S(0) from the 1/ℓ → 0 extrapolation ({ext.get('used')}): "
+                       f"{_pm(ext['intercept'], ext['intercept_err'])}"
+                       + (f"; theory {ext['theory']:.4g}" if ext.get("theory") is not None
+                          else "") + ".")
+        sections.append(Section("Sub-box number fluctuations", txt, figs("subbox_fluctuations"),
+                                {"columns": ["ℓ", "⟨N_ℓ⟩", "std/mean", "var/⟨N⟩/(1 − f)"],
+                                 "rows": rows}))
+    co = a.get("cooling", {})
+    if co.get("status") == "ok":
+        h = co["haff"]
+        rows = [["T0", _pm(h["T0"], h["T0_err"]), ""],
+                ["t0 (Haff fit)", _pm(h["t0"], h["t0_err"]),
+                 _pm(h.get("t0_theory"), None) if h.get("t0_theory") else "n/a"]]
+        cr = co.get("cooling_rate_per_collision", {})
+        if "rate" in cr:
+            rows.append(["−d ln T / dc", _pm(cr["rate"], cr["rate_err"]),
+                         (f"(1−ε²)/d = {cr['theory']:.4g}" if cr.get("theory") is not None
+                          else "n/a") + (f"; DSMC {cr['dsmc']:.4g}" if cr.get("dsmc") else "")])
+        a2l = co.get("a2_last_frame", {})
+        if "a2" in a2l:
+            th_a2 = a2l.get("dsmc", a2l.get("van_noije_ernst"))
+            rows.append(["a2, last frame", _pm(a2l["a2"], a2l["a2_err"]),
+                         _pm(th_a2, None) if th_a2 is not None else "n/a"])
+        sections.append(Section("Cooling (Haff's law)",
+                                [f"Model: {_model_text(run)}. " + h.get("note", "") + "."]
+                                + co.get("notes", []),
+                                figs("cooling_haff"),
+                                {"columns": ["quantity", "simulation", "theory"], "rows": rows}))
+    s = a.get("structure", {})
+    if s.get("status") == "ok":
+        rows = [["g(r) peak", f"r = {s['rdf']['peak_r']:.3g}, g = {s['rdf']['peak_g']:.3g}"]]
+        if "contact_value" in s["rdf"]:
+            rows.append(["g(σ⁺)", _pm(s["rdf"]["contact_value"], s["rdf"]["contact_value_err"])])
+        cl = s.get("clusters", {})
+        if "largest" in cl:
+            rows.append([f"clusters (bond ≤ {cl['cutoff']:.3g}σ)",
+                         f"{cl['n_clusters']} clusters, largest {cl['largest']}, "
+                         f"weight-average size {cl['weight_average_size']:.3g}"])
+        ld = s["local_density"]
+        rows.append(["local density", f"contrast {ld['contrast']:.3g}, var/mean of counts "
+                                      f"{ld['fluctuation']:.3g}"])
+        sections.append(Section("Structure of the last frame", [s.get("note", "")],
+                                figs("snapshot", "structure"),
+                                {"columns": ["quantity", "value"], "rows": rows}))
+    if movie:
+        gif = os.path.join(run.dir, "movie.gif")
+        txt = []
+        if not os.path.exists(gif):
+            try:
+                m = make_movie(run.dir, color=color, fps=fps)
+                txt.extend(m["notes"])
+            except EdmdError as e:
+                txt.append(f"no movie: {e}")
+        if os.path.exists(gif):
+            txt.insert(0, "Disks to scale, coloured by speed or local density "
+                          "(movie.gif; movie.mp4 beside it for download if written).")
+        sections.append(Section("Movie", txt, videos=[gif] if os.path.exists(gif) else []))
+    skipped = [[k, a[k].get("status"), a[k].get("reason", "")] for k in
+               ("thermalization", "maxwell_boltzmann", "subbox", "cooling", "structure")
+               if isinstance(a.get(k), dict) and a[k].get("status") != "ok"]
+    if skipped:
+        sections.append(Section("Analyses not run", [],
+                                table={"columns": ["analysis", "status", "reason"],
+                                       "rows": skipped}))
+    path = os.fspath(out) if out is not None else os.path.join(run.dir, "report.html")
+    title = f"edmd run {os.path.basename(os.path.abspath(run.dir))}"
+    return write_report(path, title, sections,
+                        intro=f"N = {run.n}, {run.dim}D, η = {run.eta}, {_model_text(run)}. "
+                              "Units: σ = m = k_B = 1. Numbers are value ± standard error.")

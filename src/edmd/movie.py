@@ -1,0 +1,312 @@
+"""Movies and snapshots of a run directory's ``trajectory.gsd``.
+
+:func:`make_movie` draws every (or every k-th) frame with the disks to scale — an
+:class:`~matplotlib.collections.EllipseCollection` in data units, so a disk of diameter σ is σ
+wide on screen — coloured by speed (|v − V_cm| / √T of the frame, so a cooling gas keeps its
+colour scale) or by the local number density (particle counts in cells of ≈ 5 σ, relative to
+N/V). Disks that cross the periodic boundary are drawn on both sides.
+
+3D runs are shown as the cross-section with the mid-plane z = L_z/2: every sphere that cuts the
+plane is drawn as the disk it cuts (radius √(r² − z²)); the title says so.
+
+Outputs: ``movie.gif`` (Pillow; any browser plays it, used by the HTML report) and
+``movie.mp4`` (H.264 via the ``imageio-ffmpeg`` package, which ships its own ffmpeg binary;
+optional: without it only the GIF is written, and the result says why).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+
+import numpy as np
+
+from .errors import EdmdError
+
+__all__ = ["MovieError", "make_movie", "draw_snapshot", "render_frames", "have_mp4"]
+
+_log = logging.getLogger("edmd.movie")
+
+COLORS = ("speed", "density")
+
+#: Above this many disks a snapshot is drawn with ``scatter`` (marker size from the diameters)
+#: instead of one ellipse per disk.
+SCATTER_ABOVE = 40_000
+
+
+class MovieError(EdmdError, ValueError):
+    """A movie cannot be made (no trajectory, bad option)."""
+
+
+def have_mp4() -> bool:
+    """Whether ``imageio-ffmpeg`` (and so mp4 output) is available."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# ----------------------------------------------------------------------------------- drawing
+def _section(state):
+    """(positions (n, 2), diameters (n,), mask of the particles drawn, note) for 2D or the
+    z = Lz/2 cross-section of a 3D state."""
+    pos = state.positions
+    d = state.diameters
+    if state.dim == 2:
+        return pos, d, np.ones(state.n, bool), ""
+    lz = state.box[2]
+    dz = pos[:, 2] - lz / 2.0
+    dz -= lz * np.round(dz / lz)
+    r = d / 2.0
+    cut = np.abs(dz) < r
+    dd = np.zeros_like(d)
+    dd[cut] = 2.0 * np.sqrt(r[cut] ** 2 - dz[cut] ** 2)
+    return pos[:, :2], dd, cut, "3D: cross-section z = Lz/2"
+
+
+def _values(state, color: str, cell: float | None = None):
+    """Per-particle colour values and the colour-bar label."""
+    if color == "speed":
+        v = state.velocities
+        m = state.masses
+        vcm = (m[:, None] * v).sum(axis=0) / m.sum()
+        u = v - vcm
+        t = float(np.sum(m[:, None] * u * u) / (state.dim * state.n))
+        s = np.sqrt(np.sum(u * u, axis=1))
+        return (s / math.sqrt(t) if t > 0 else s), "|v − V_cm| / √T"
+    if color == "density":
+        from .analysis.structure import local_density
+
+        if cell is None:
+            cell = max(5.0 * float(state.diameters.max()), 1e-12)
+        cell = min(cell, float(state.box.min()))
+        f = local_density(state.positions, state.box, cell)
+        return f.particle_density / f.mean_density, f"local density / (N/V) (cells ≈ {cell:g}σ)"
+    raise MovieError(f"color must be one of {', '.join(COLORS)}, got {color!r}")
+
+
+def _ghosts(pos, d, box2):
+    """Positions and diameters with periodic copies of the disks that cross an edge."""
+    ps, ds, idx = [pos], [d], [np.arange(len(d))]
+    r = d / 2.0
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            if sx == 0 and sy == 0:
+                continue
+            sel = np.ones(len(d), bool)
+            if sx == 1:
+                sel &= pos[:, 0] < r
+            elif sx == -1:
+                sel &= pos[:, 0] > box2[0] - r
+            if sy == 1:
+                sel &= pos[:, 1] < r
+            elif sy == -1:
+                sel &= pos[:, 1] > box2[1] - r
+            if np.any(sel):
+                ps.append(pos[sel] + np.array([sx * box2[0], sy * box2[1]]))
+                ds.append(d[sel])
+                idx.append(np.flatnonzero(sel))
+    return np.concatenate(ps), np.concatenate(ds), np.concatenate(idx)
+
+
+def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
+                  cmap: str = "viridis", title: str | None = None, colorbar: bool = True):
+    """Draw ``state`` on the matplotlib axes ``ax``: disks to scale, coloured by ``color``
+    ("speed" or "density"). Returns the artist (for a colour bar)."""
+    from matplotlib.collections import EllipseCollection
+
+    if color not in COLORS:
+        raise MovieError(f"color must be one of {', '.join(COLORS)}, got {color!r}")
+    box2 = np.asarray(state.box[:2], float)
+    pos, d, drawn, note = _section(state)
+    vals, label = _values(state, color)
+    pos, d, vals = pos[drawn], d[drawn], vals[drawn]
+    gp, gd, gi = _ghosts(pos, d, box2)
+    gv = vals[gi]
+    if vmax is None:
+        vmax = 3.0 if color == "speed" else max(2.0, float(np.percentile(vals, 99)) if
+                                               vals.size else 2.0)
+    ax.set_xlim(0, box2[0])
+    ax.set_ylim(0, box2[1])
+    ax.set_aspect("equal")
+    ax.set_facecolor("white")
+    if len(gd) > SCATTER_ABOVE:
+        # marker size in points²: the diameter in data units converted to points
+        fig = ax.figure
+        fig.canvas.draw_idle()
+        bbox = ax.get_window_extent()
+        pts_per_unit = bbox.width / box2[0] * 72.0 / fig.dpi
+        art = ax.scatter(gp[:, 0], gp[:, 1], s=(gd * pts_per_unit) ** 2, c=gv, cmap=cmap,
+                         vmin=0.0, vmax=vmax, linewidths=0, marker="o")
+    else:
+        art = EllipseCollection(gd, gd, np.zeros_like(gd), units="xy", offsets=gp,
+                                offset_transform=ax.transData, cmap=cmap, linewidths=0)
+        art.set_array(gv)
+        art.set_clim(0.0, vmax)
+        ax.add_collection(art)
+    if colorbar:
+        ax.figure.colorbar(art, ax=ax, label=label, shrink=0.85)
+    ax.set_xlabel("x / σ")
+    ax.set_ylabel("y / σ")
+    if title is not None or note:
+        ax.set_title(" — ".join(t for t in (title, note) if t), fontsize=9)
+    return art
+
+
+def _frame_title(frame_log, n):
+    parts = []
+    c = frame_log.get("collisions_per_particle")
+    if c is not None:
+        parts.append(f"c = {float(c):.3g}")
+    t = frame_log.get("time")
+    if t is not None:
+        parts.append(f"t = {float(t):.4g}")
+    temp = frame_log.get("temperature")
+    if temp is not None:
+        parts.append(f"T = {float(temp):.3g}")
+    return f"N = {n}, " + ", ".join(parts)
+
+
+def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
+                  size_px: tuple[int, int] = (640, 528), dpi: int = 96):
+    """Yield RGB arrays (h, w, 3) of the frames of the GSD file (at most ``max_frames``,
+    evenly strided, always including the last one). Sizes are multiples of 16 (H.264)."""
+    import gsd.hoomd
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from .io.trajectory import frame_to_state
+
+    if color not in COLORS:
+        raise MovieError(f"color must be one of {', '.join(COLORS)}, got {color!r}")
+    with gsd.hoomd.open(os.fspath(traj_path), "r") as traj:
+        n = len(traj)
+        if n == 0:
+            raise MovieError(f"{traj_path} has no frames")
+        idx = _frame_indices(n, max_frames)
+        w, h = size_px
+        for i in idx:
+            fr = traj[int(i)]
+            state = frame_to_state(fr)
+            fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi)
+            FigureCanvasAgg(fig)
+            ax = fig.add_axes((0.09, 0.09, 0.72, 0.84))
+            cax = fig.add_axes((0.84, 0.12, 0.03, 0.78))
+            art = draw_snapshot(state, ax, color, colorbar=False,
+                                title=_frame_title({k: np.asarray(v).reshape(-1)[0]
+                                                    for k, v in fr.log.items()
+                                                    if np.size(v) == 1}, state.n))
+            fig.colorbar(art, cax=cax, label=_values_label(color))
+            fig.canvas.draw()
+            img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+            yield img
+
+
+def _values_label(color):
+    return "|v − V_cm| / √T" if color == "speed" else "local density / (N/V)"
+
+
+def _frame_indices(n: int, max_frames: int) -> np.ndarray:
+    if max_frames < 2 or n <= max_frames:
+        return np.arange(n) if max_frames >= 2 or n == 1 else np.array([n - 1])
+    return np.unique(np.round(np.linspace(0, n - 1, max_frames)).astype(int))
+
+
+# ----------------------------------------------------------------------------------- movie
+def make_movie(run_dir, out=None, color: str = "speed", fps: float = 8.0, *,
+               max_frames: int = 150, gif: bool = True, mp4: bool = True,
+               gif_scale: float = 0.75) -> dict:
+    """Make a movie of the run in ``run_dir`` from its ``trajectory.gsd``.
+
+    Parameters
+    ----------
+    run_dir : a run directory (or a ``.gsd`` file).
+    out : output path stem (``.gif``/``.mp4`` added; an extension given is replaced); default
+        ``run_dir/movie`` (so ``movie.gif`` and ``movie.mp4``).
+    color : "speed" (|v − V_cm|/√T) or "density" (local density / mean density).
+    fps : frames per second.
+    max_frames : at most that many frames (evenly strided through the trajectory).
+    gif, mp4 : which files to write; mp4 needs ``imageio-ffmpeg`` (skipped with a note if it is
+        missing). gif_scale : the GIF is downscaled by this factor (smaller report).
+
+    Returns ``{"gif": path or None, "mp4": path or None, "frames": k, "trajectory_frames": n,
+    "color": ..., "fps": ..., "notes": [...]}``.
+    """
+    if color not in COLORS:
+        raise MovieError(f"color must be one of {', '.join(COLORS)}, got {color!r}")
+    if not (fps > 0 and math.isfinite(fps)):
+        raise MovieError(f"fps must be positive, got {fps!r}")
+    run_dir = os.fspath(run_dir)
+    if run_dir.endswith(".gsd"):
+        traj, base_dir = run_dir, os.path.dirname(os.path.abspath(run_dir))
+    else:
+        traj, base_dir = os.path.join(run_dir, "trajectory.gsd"), run_dir
+    if not os.path.exists(traj):
+        raise MovieError(f"no trajectory {traj}: is {run_dir!r} a run directory?")
+    stem = os.path.join(base_dir, "movie") if out is None else os.fspath(out)
+    root, ext = os.path.splitext(stem)
+    if ext.lower() in (".gif", ".mp4", ".webm"):
+        stem = root
+    os.makedirs(os.path.dirname(os.path.abspath(stem)), exist_ok=True)
+    notes = []
+    want_mp4 = mp4
+    if mp4 and not have_mp4():
+        want_mp4 = False
+        notes.append("mp4 not written: the imageio-ffmpeg package is not installed "
+                     "(pip install imageio-ffmpeg); only the GIF was written")
+        _log.warning(notes[-1])
+    if not gif and not want_mp4:
+        raise MovieError("nothing to write: give gif=True, or install imageio-ffmpeg for mp4")
+
+    from .io.trajectory import frame_count
+
+    n_traj = frame_count(traj)
+    writer = None
+    mp4_path = stem + ".mp4" if want_mp4 else None
+    gif_frames = []
+    k = 0
+    try:
+        for img in render_frames(traj, color, max_frames=max_frames):
+            if want_mp4:
+                if writer is None:
+                    import imageio_ffmpeg
+
+                    h, w = img.shape[:2]
+                    writer = imageio_ffmpeg.write_frames(
+                        mp4_path + ".part.mp4", (w, h), fps=fps, codec="libx264",
+                        pix_fmt_out="yuv420p", quality=7, macro_block_size=16,
+                        output_params=["-movflags", "+faststart"])
+                    writer.send(None)
+                writer.send(np.ascontiguousarray(img))
+            if gif:
+                gif_frames.append(_to_gif_frame(img, gif_scale))
+            k += 1
+    finally:
+        if writer is not None:
+            writer.close()
+    if want_mp4:
+        os.replace(mp4_path + ".part.mp4", mp4_path)
+    gif_path = None
+    if gif:
+        gif_path = stem + ".gif"
+        tmp = gif_path + ".part.gif"
+        first, rest = gif_frames[0], gif_frames[1:]
+        first.save(tmp, save_all=True, append_images=rest, duration=int(round(1000 / fps)),
+                   loop=0, optimize=False, disposal=1)
+        os.replace(tmp, gif_path)
+    if k < 2:
+        notes.append(f"the trajectory has {n_traj} frame(s): the movie is a still")
+    return {"gif": gif_path, "mp4": mp4_path, "frames": k, "trajectory_frames": n_traj,
+            "color": color, "fps": float(fps), "notes": notes}
+
+
+def _to_gif_frame(img, scale):
+    from PIL import Image
+
+    im = Image.fromarray(img)
+    if scale != 1.0:
+        im = im.resize((max(16, int(im.width * scale)), max(16, int(im.height * scale))),
+                       Image.LANCZOS)
+    return im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)

@@ -1,0 +1,127 @@
+"""`edmd analyze` / `edmd plot` / `edmd report` driven as subprocesses on small runs: an elastic
+run from equal speeds with sub-box counts, and a cooling run (ε = 0.9)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+ELASTIC = """\
+[system]
+n = 150
+packing_fraction = 0.2
+velocity_distribution = "equal_speed"
+seed = 2
+[run]
+collisions_per_particle = 30
+[record]
+thermo_every = 0.5
+snapshot_every = 3
+subbox_sides = [2.0, 3.0, 4.0]
+subbox_every = 0.5
+"""
+
+COOLING = """\
+[system]
+n = 150
+packing_fraction = 0.2
+seed = 2
+[model]
+restitution = 0.9
+[run]
+collisions_per_particle = 30
+[record]
+thermo_every = 0.5
+snapshot_every = 3
+"""
+
+KEYS = {"edmd_version", "run_dir", "run", "thermo", "thermalization", "maxwell_boltzmann",
+        "subbox", "cooling", "structure", "figures"}
+
+
+def edmd(*args, cwd, code=0):
+    r = subprocess.run([sys.executable, "-m", "edmd.cli", *args], cwd=cwd, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == code, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("analyze")
+    for name, text in (("el", ELASTIC), ("cool", COOLING)):
+        (d / f"{name}.toml").write_text(text)
+        edmd("run", f"{name}.toml", "--out", name, "-q", cwd=d)
+    return d
+
+
+def test_analyze_elastic(runs):
+    r = edmd("analyze", "el", "--svg", cwd=runs)
+    assert "analysis.json" in r.stdout
+    a = json.loads((runs / "el" / "analysis.json").read_text())
+    assert KEYS <= set(a)
+    assert a["run"]["elastic"] is True
+    for k in ("thermo", "thermalization", "maxwell_boltzmann", "subbox", "structure"):
+        assert a[k]["status"] == "ok", (k, a[k])
+    assert a["cooling"]["status"] == "skipped" and a["cooling"]["reason"]
+    mb = a["maxwell_boltzmann"]
+    for part in ("last_frame", "pooled"):
+        assert abs(mb[part]["temperature"] - 1.0) < 5 * mb[part]["temperature_err"]
+        assert {"reduced_chi2", "p_value", "ks_p_value"} <= set(mb[part])
+    th = a["thermalization"]
+    assert th["found"] and 0 < th["collisions_per_particle"] < 25
+    assert th["collisions_per_particle_err"] == pytest.approx(0.5, rel=0.05)
+    sb = a["subbox"]
+    assert sb["sides"] == [2.0, 3.0, 4.0] and len(sb["relative_std_err"]) == 3
+    assert "intercept" in sb["extrapolation"]
+    st = a["structure"]
+    assert {"rdf", "clusters", "local_density"} <= set(st)
+    assert st["clusters"]["largest"] >= 1
+    assert a["thermo"]["energy_relative_change"] == pytest.approx(0.0, abs=1e-9)
+    for name in ("thermo_vs_collisions", "thermo_vs_time", "mb_last_frame", "mb_pooled",
+                 "thermalization_a2", "subbox_fluctuations", "structure", "snapshot"):
+        paths = a["figures"][name]
+        assert [p.rsplit(".", 1)[1] for p in paths] == ["png", "svg"]
+        for p in paths:
+            assert (runs / "el" / p).stat().st_size > 1000
+
+
+def test_analyze_cooling(runs):
+    edmd("analyze", "cool", "-q", cwd=runs)
+    a = json.loads((runs / "cool" / "analysis.json").read_text())
+    assert KEYS <= set(a)
+    assert a["run"]["elastic"] is False
+    for k in ("thermalization", "maxwell_boltzmann", "subbox"):
+        assert a[k]["status"] == "skipped" and a[k]["reason"], k
+    c = a["cooling"]
+    assert c["status"] == "ok"
+    h = c["haff"]
+    assert h["t0"] > 0 and h["t0_err"] > 0 and h["t0_theory"] > 0
+    assert 0.7 < h["t0_ratio"] < 1.4
+    cr = c["cooling_rate_per_collision"]
+    assert cr["theory"] == pytest.approx((1 - 0.9**2) / 2)
+    assert abs(cr["rate"] - cr["theory"]) < 0.03
+    assert "a2" in c["a2_last_frame"]
+    assert (runs / "cool" / "figures" / "cooling_haff.png").exists()
+
+
+def test_plot_and_report(runs):
+    r = edmd("plot", "cool", cwd=runs)
+    assert "thermo_vs_collisions.png" in r.stdout and "snapshot.png" in r.stdout
+    r = edmd("report", "cool", "--no-movie", "--out", "cool.html", cwd=runs)
+    html = (runs / "cool.html").read_text()
+    assert "report:" in r.stdout
+    assert "<script" not in html and 'src="data:image/png;base64,' in html
+    for heading in ("Configuration", "Thermo log", "Cooling (Haff&#x27;s law)",
+                    "Structure of the last frame"):
+        assert f"<h2>{heading}</h2>" in html, heading
+
+
+def test_errors(tmp_path, runs):
+    r = edmd("analyze", str(tmp_path / "missing"), cwd=tmp_path, code=2)
+    assert "not a directory" in r.stderr
+    r = edmd("report", str(tmp_path), cwd=tmp_path, code=2)
+    assert "not a run directory" in r.stderr
+    edmd("analyze", cwd=tmp_path, code=2)  # missing argument: usage error

@@ -1,0 +1,89 @@
+"""`edmd movie` as a subprocess (mp4 and GIF with more than one frame), and make_movie in 3D
+and without imageio-ffmpeg."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+CONFIG = """\
+[system]
+n = 100
+dim = {dim}
+packing_fraction = 0.2
+seed = 4
+[run]
+collisions_per_particle = 10
+[record]
+thermo_every = 1
+snapshot_every = 1
+"""
+
+
+def edmd(*args, cwd, code=0):
+    r = subprocess.run([sys.executable, "-m", "edmd.cli", *args], cwd=cwd, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == code, r.stdout + r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def run2d(tmp_path_factory):
+    d = tmp_path_factory.mktemp("movie")
+    (d / "m.toml").write_text(CONFIG.format(dim=2))
+    edmd("run", "m.toml", "--out", "m", "-q", cwd=d)
+    return d / "m"
+
+
+def test_movie_cli(run2d):
+    from edmd.movie import have_mp4
+
+    r = edmd("movie", str(run2d), "--color", "density", "--fps", "5", cwd=run2d.parent)
+    gif = run2d / "movie.gif"
+    assert gif.exists() and "gif:" in r.stdout
+    with Image.open(gif) as im:
+        assert im.n_frames > 1
+        assert im.size[0] > 100
+    if have_mp4():
+        import imageio_ffmpeg
+
+        mp4 = run2d / "movie.mp4"
+        assert mp4.exists() and "mp4:" in r.stdout
+        nframes, _ = imageio_ffmpeg.count_frames_and_secs(str(mp4))
+        assert nframes > 1
+        meta = next(imageio_ffmpeg.read_frames(str(mp4)))
+        assert meta["codec"] == "h264"
+
+
+def test_movie_options_and_errors(run2d, tmp_path):
+    edmd("movie", str(run2d), "--no-gif", "--no-mp4", cwd=tmp_path, code=2)
+    edmd("movie", str(run2d), "--color", "pink", cwd=tmp_path, code=2)
+    edmd("movie", str(tmp_path), cwd=tmp_path, code=2)
+    edmd("movie", str(run2d), "--no-mp4", "--max-frames", "3", "--out",
+         str(tmp_path / "few.gif"), "-q", cwd=tmp_path)
+    with Image.open(tmp_path / "few.gif") as im:
+        assert im.n_frames == 3
+    assert not (tmp_path / "few.mp4").exists()
+
+
+def test_movie_without_imageio_ffmpeg(run2d, tmp_path, monkeypatch):
+    import edmd.movie as mv
+
+    monkeypatch.setattr(mv, "have_mp4", lambda: False)
+    res = mv.make_movie(run2d, out=tmp_path / "x", max_frames=3)
+    assert res["mp4"] is None and res["gif"] and res["frames"] == 3
+    assert any("imageio-ffmpeg" in n for n in res["notes"])
+
+
+def test_movie_3d_cross_section(tmp_path):
+    from edmd.movie import make_movie, render_frames
+
+    (tmp_path / "s.toml").write_text(CONFIG.format(dim=3).replace("n = 100", "n = 150"))
+    edmd("run", "s.toml", "--out", "s", "-q", cwd=tmp_path)
+    res = make_movie(tmp_path / "s", max_frames=3, mp4=False)
+    assert res["frames"] == 3
+    img = next(render_frames(tmp_path / "s" / "trajectory.gsd", max_frames=2))
+    assert img.ndim == 3 and img.shape[2] == 3 and img.shape[0] % 16 == 0
+    assert np.std(img) > 10  # something was drawn
