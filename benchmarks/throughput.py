@@ -65,17 +65,6 @@ REF_N, REF_BOX, REF_SEED, REF_COLLISIONS = 1500, (50.0, 50.0), 1, 500
 
 
 # ---------------------------------------------------------------------------------- helpers
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
-
-
 def loadavg() -> list[float] | None:
     try:
         return [round(x, 2) for x in os.getloadavg()]
@@ -484,6 +473,7 @@ def main(argv=None) -> int:
 
     import edmd
     import numba
+    from edmd.cli import cpu_model
 
     meta = {
         "cpu_model": cpu_model(), "cpu_count": os.cpu_count(), "platform": platform.platform(),

@@ -352,7 +352,7 @@ def system_info() -> dict:
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
     out["numba cache"] = _numba_cache()
-    out["cpu"] = _cpu_name()
+    out["cpu"] = cpu_model()
     out["cpu count"] = str(os.cpu_count())
     try:
         import numba
@@ -377,7 +377,8 @@ def _numba_cache() -> str:
     return f"{d} ({state})"
 
 
-def _cpu_name() -> str:
+def cpu_model() -> str:
+    """The CPU model name (from /proc/cpuinfo where there is one)."""
     import platform
 
     try:
