@@ -391,6 +391,12 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
+from .sweep_cli import sweep_cmd, sweep_report_cmd  # noqa: E402  (commands defined there)
+
+cli.add_command(sweep_cmd)
+cli.add_command(sweep_report_cmd)
+
+
 # ------------------------------------------------------------------------------- entry point
 def main(argv=None) -> int:
     """The ``edmd`` console script: runs the click app and maps errors to exit codes."""
