@@ -24,11 +24,11 @@ class Section:
 
 
 _STYLE = """
-body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
+body { font-family: system-ui, sans-serif; max-width: 75rem; margin: 2rem auto; padding: 0 1rem;
        color: #222; line-height: 1.45; }
 h1 { border-bottom: 2px solid #446; } h2 { margin-top: 2.2rem; color: #335; }
-figure { display: inline-block; margin: 0.5rem; vertical-align: top; }
-img, video { max-width: 28rem; border: 1px solid #ccc; }
+figure { display: inline-block; margin: 0.5rem; vertical-align: top; max-width: 100%; }
+img, video { max-width: 100%; height: auto; border: 1px solid #ccc; }
 table { border-collapse: collapse; margin: 0.8rem 0; }
 td, th { border: 1px solid #bbb; padding: 0.25rem 0.6rem; text-align: right; }
 th { background: #eef; } code { background: #f4f4f4; padding: 0 0.2rem; }
