@@ -98,10 +98,23 @@ class Trigger:
     unit: str = "time"
     _owner = None
 
-    def next_target(self, sim):  # pragma: no cover - abstract
-        raise NotImplementedError
+    _k = None  # index of the next instant; None until bound to a simulation
 
-    def advance(self, sim):  # pragma: no cover - abstract
+    def next_target(self, sim):
+        """The next instant as ``(collisions, None)`` or ``(None, time)``, both absolute;
+        ``(None, None)`` when exhausted."""
+        if self._k is None:
+            self._bind(sim)
+        return self._target(self._k, sim)
+
+    def advance(self, sim):
+        """Move past every instant the simulation has reached (called after a sample)."""
+        if self._k is None:
+            self._bind(sim)
+        while self._reached(self._k, sim):
+            self._k += 1
+
+    def _bind(self, sim):  # pragma: no cover - abstract
         raise NotImplementedError
 
     # shared: an instant (index k) as an engine target
@@ -120,6 +133,11 @@ class Trigger:
         if nc is None and nt is None:
             return False
         return (nc is not None and sim.collisions >= nc) or (nt is not None and sim.time >= nt)
+
+    def _passed(self, k, sim) -> bool:
+        """True if instant k lies strictly before the present state."""
+        nc, nt = self._target(k, sim)
+        return (nc is not None and sim.collisions > nc) or (nt is not None and sim.time > nt)
 
     def _instant(self, k):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -192,16 +210,6 @@ class Every(Trigger):
             while self._reached(self._k, sim):
                 self._k += 1
 
-    def _passed(self, k, sim) -> bool:
-        nc, nt = self._target(k, sim)
-        return (nc is not None and sim.collisions > nc) or (nt is not None and sim.time > nt)
-
-    def next_target(self, sim):
-        """The next instant as ``(collisions, None)`` or ``(None, time)``, both absolute."""
-        if self._k is None:
-            self._bind(sim)
-        return self._target(self._k, sim)
-
     def advance(self, sim):
         """Move past every instant the simulation has reached (called after a sample)."""
         if self._k is None:
@@ -256,25 +264,7 @@ class LogSpaced(Trigger):
 
     def _bind(self, sim):
         self._k = 0
-        while self._k < len(self.instants):
-            nc, nt = self._target(self._k, sim)
-            if (nc is not None and sim.collisions > nc) or (nt is not None and sim.time > nt):
-                self._k += 1
-            else:
-                break
-
-    def next_target(self, sim):
-        """The next instant as ``(collisions, None)`` or ``(None, time)``; ``(None, None)`` when
-        exhausted."""
-        if self._k is None:
-            self._bind(sim)
-        return self._target(self._k, sim)
-
-    def advance(self, sim):
-        """Move past every instant the simulation has reached."""
-        if self._k is None:
-            self._bind(sim)
-        while self._k < len(self.instants) and self._reached(self._k, sim):
+        while self._k < len(self.instants) and self._passed(self._k, sim):
             self._k += 1
 
     def __repr__(self):
