@@ -1,6 +1,6 @@
 """Freely cooling granular gas against VALIDATION.md §3 (Haff's law, HCS Sonine coefficient).
 
-Targets are typed in from /work/shared/VALIDATION.md (tables, or its closed forms evaluated in
+Targets are typed in from docs/VALIDATION.md (tables, or its closed forms evaluated in
 the test), never taken from edmd's own output.  Boxes obey L ≤ L_c/2 (homogeneous cooling);
 tolerances are the stated accuracy of the target plus 3 standard errors of the run.
 """

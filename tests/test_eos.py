@@ -1,6 +1,6 @@
 """Equation of state from the collisional virial against VALIDATION.md §2.
 
-Every target below is typed in from /work/shared/VALIDATION.md (tables, or a closed form stated
+Every target below is typed in from docs/VALIDATION.md (tables, or a closed form stated
 there evaluated by hand), never taken from edmd's own output.  Tolerances: the table's own
 accuracy (±0.5% for Z) plus 3 standard errors of the run.
 """

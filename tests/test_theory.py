@@ -1,6 +1,6 @@
 """Closed-form kinetic theory (edmd.analysis.theory) against the literal numbers of VALIDATION.md.
 
-Every expected value below is typed in from /work/shared/VALIDATION.md (or computed by hand
+Every expected value below is typed in from docs/VALIDATION.md (or computed by hand
 from a formula stated there), never taken from the code's own output.
 """
 

@@ -213,7 +213,7 @@ def plot_cmd(directory, svg, quiet):
 Examples:
   edmd movie runs/a                       runs/a/movie.mp4 and runs/a/movie.gif
   edmd movie runs/a --color density --fps 12
-  edmd movie runs/a --out /tmp/a --max-frames 50   /tmp/a.mp4, /tmp/a.gif""")
+  edmd movie runs/a --out clips/a --max-frames 50   clips/a.mp4, clips/a.gif""")
 @click.argument("directory", type=click.Path(file_okay=False))
 @click.option("--color", type=click.Choice(["speed", "density"]), default="speed",
               show_default=True, help="Colour disks by |v - V_cm|/sqrt(T) or local density.")
@@ -281,7 +281,7 @@ def report_cmd(directory, out, reanalyze, movie, color, quiet):
              context_settings=CONTEXT, epilog="""\b
 Examples:
   edmd demo                     the full demo into ./edmd-demo (about a minute)
-  edmd demo --quick --out /tmp/d   a smaller version (about 10 s after compilation)""")
+  edmd demo --quick --out demo-q   a smaller version (about 10 s after compilation)""")
 @click.option("--out", "-o", "out", type=click.Path(file_okay=False), default="edmd-demo",
               show_default=True, help="Output directory.")
 @click.option("--quick", is_flag=True, help="Smaller systems and fewer seeds.")

@@ -9,7 +9,7 @@ Conventions (as in the rest of edmd): k_B = 1; times are simulation time (length
 the user's units), measured from 0 at the start of :func:`run`; contact distance
 σ_ij = (σ_i + σ_j)/2; periodic box [0, L_1) x ... x [0, L_d).
 
-Collision rule (``/work/shared/VALIDATION.md`` §1): ê = (r_i − r_j)/|r_i − r_j| at contact
+Collision rule (``docs/VALIDATION.md`` §1): ê = (r_i − r_j)/|r_i − r_j| at contact
 (minimum image), g = (v_i − v_j)·ê < 0, μ = m_i m_j/(m_i + m_j),
 
     v_i' = v_i − (1+ε) μ/m_i g ê,      v_j' = v_j + (1+ε) μ/m_j g ê,
