@@ -221,3 +221,21 @@ def test_cooling_run_tc_model_and_plots():
         r.plot()
         json.dumps(r.to_dict())
     plt.close("all")
+
+
+def test_tc_model_results_do_not_move_when_tc_is_halved():
+    """VALIDATION.md §3: t_c ~ 1e-3–1e-5 mean free times leaves the dilute dynamics unchanged;
+    the check is that the cooling rate per collision does not move when t_c is halved.
+    The two runs share their start, so only the TC rule can make them differ."""
+    eps, eta, L = 0.8, 0.02, 120.0
+    n = int(round(eta * L * L * 4 / np.pi))
+    st = edmd.State.random(n=n, dim=2, box=L, seed=11)
+    t_e = th.mean_free_time(st.packing_fraction, 1.0, dim=2)
+    rates = []
+    for tc in (1e-3 * t_e, 0.5e-3 * t_e):
+        run = C.cooling_run(st, edmd.TC(eps, tc), collisions_per_particle=40, samples=80)
+        rates.append(C.cooling_rate_per_collision(run.c, run.T, c_min=5, eps=eps, dim=2))
+    a, b = rates
+    assert abs(a.rate - b.rate) < 3 * np.hypot(a.rate_err, b.rate_err) + 1e-4
+    # and both are the inelastic rate, not an elastic one
+    assert a.rate == pytest.approx((1 - eps**2) / 2, rel=0.03)

@@ -442,3 +442,13 @@ def test_scalar_in_float_out_array_in_array_out():
     out = th.compressibility_factor(np.array([[0.1, 0.2], [0.3, 0.4]]), 2)
     assert out.shape == (2, 2)
     np.testing.assert_allclose(np.round(out, 4), [[1.2361, 1.5703], [2.0638, 2.8333]])
+
+
+def test_critical_length_3d_table():
+    # VALIDATION.md §3, 3D: η = 0.05 → 80, 57, 42, 36; η = 0.1 → 40, 28.5, 21, 17
+    for eta, row in {0.05: (80, 57, 42, 36), 0.1: (40, 28.5, 21, 17)}.items():
+        for eps, lc in zip((0.95, 0.9, 0.8, 0.7), row):
+            assert th.critical_length(eta, eps, 3) == lc
+    assert th.critical_length(0.1, 0.9, 2) == th.critical_length_2d(0.1, 0.9) == 61
+    with pytest.raises(ValueError):
+        th.critical_length(0.2, 0.9, 3)

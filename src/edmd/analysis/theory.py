@@ -76,6 +76,12 @@ _LC_2D = {
     (0.3, 0.95): 29.0, (0.3, 0.9): 20.5, (0.3, 0.8): 14.5, (0.3, 0.7): 12.0,
 }
 
+#: The same for hard spheres in 3D (VALIDATION.md §3).
+_LC_3D = {
+    (0.05, 0.95): 80.0, (0.05, 0.9): 57.0, (0.05, 0.8): 42.0, (0.05, 0.7): 36.0,
+    (0.1, 0.95): 40.0, (0.1, 0.9): 28.5, (0.1, 0.8): 21.0, (0.1, 0.7): 17.0,
+}
+
 # Tabulated arguments are matched to this absolute tolerance (so 0.1 + 0.2 finds 0.3).
 _KEY_TOL = 1e-9
 
@@ -454,23 +460,30 @@ def a2_relaxation_rate(dim):
     return 4.0 * (d - 1) / (d * (d + 2))
 
 
-def critical_length_2d(eta, eps):
-    """Critical box side L_c/σ of the 2D HCS shear-mode instability (table, use factor-2 margins).
+def critical_length(eta, eps, dim):
+    """Critical box side L_c/σ of the HCS shear-mode instability (table, use factor-2 margins).
 
-    Tabulated for η ∈ {0.05, 0.1, 0.2, 0.3} and ε ∈ {0.95, 0.9, 0.8, 0.7}; other values raise
-    ValueError.  Units: σ.  Linear Navier–Stokes with Enskog transport coefficients (Garzó,
-    Phys. Rev. E 72, 021106 (2005)); instability of Goldhirsch & Zanetti, PRL 70, 1619 (1993).
-    Haff and a2 tests need L ≤ 0.5 L_c; clustering L ≥ 3 L_c.  Source: VALIDATION.md §3.
-    Scalar arguments only.
+    Tabulated in 2D for η ∈ {0.05, 0.1, 0.2, 0.3} and in 3D for η ∈ {0.05, 0.1}, both for
+    ε ∈ {0.95, 0.9, 0.8, 0.7}; other values raise ValueError.  Units: σ.  Linear Navier–Stokes
+    with Enskog transport coefficients (Garzó, Phys. Rev. E 72, 021106 (2005)); instability of
+    Goldhirsch & Zanetti, PRL 70, 1619 (1993).  Haff and a2 tests need L ≤ 0.5 L_c; clustering
+    L ≥ 3 L_c.  Source: VALIDATION.md §3.  Scalar arguments only.
     """
+    table = {2: _LC_2D, 3: _LC_3D}[_dim(dim)]
     e = float(_eta(eta))
     r = float(_eps(eps))
-    for (ke, kr), value in _LC_2D.items():
+    for (ke, kr), value in table.items():
         if abs(ke - e) <= _KEY_TOL and abs(kr - r) <= _KEY_TOL:
             return value
+    etas = sorted({k[0] for k in table})
     raise InvalidParameterError(
-        f"L_c is tabulated only for eta in {{0.05, 0.1, 0.2, 0.3}} and eps in "
+        f"L_c is tabulated in {dim}D only for eta in {etas} and eps in "
         f"{{0.95, 0.9, 0.8, 0.7}}, got eta={eta!r}, eps={eps!r}")
+
+
+def critical_length_2d(eta, eps):
+    """:func:`critical_length` in 2D."""
+    return critical_length(eta, eps, 2)
 
 
 def critical_length_dilute(eta, eps, dim):
