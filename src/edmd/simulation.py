@@ -29,14 +29,14 @@ from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterEr
 from .state import State, wrap
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
 _NO_LIMIT = np.iinfo(np.int64).max
 
 _ARRAYS = ("order", "P", "ncoll", "tlast", "burst", "images", "cellc", "head", "nxt", "prv",
-           "box", "ncell", "cellw", "mass", "params", "evt", "evp", "evc", "heap",
+           "box", "ncell", "cellw", "mass", "params", "evp", "evc", "heap",
            "hpos", "hkey", "fs", "ist")
 
 
@@ -142,7 +142,6 @@ class Simulation:
         a["prv"] = np.full(n, -1, np.int64)
         a["mass"] = state.masses[order]
         a["params"] = np.asarray(params, np.float64)
-        a["evt"] = np.zeros(n)
         a["evp"] = np.zeros(n, np.int64)
         a["evc"] = np.zeros(n, np.int64)
         a["heap"] = np.zeros(n, np.int64)
@@ -157,7 +156,7 @@ class Simulation:
         a["ist"] = np.zeros(_loop.N_IST, np.int64)
         self._a = a
         _loop.initialize(a["P"], a["ncoll"], a["cellc"], a["head"], a["nxt"], a["prv"],
-                         a["box"], a["ncell"], a["cellw"], a["evt"], a["evp"], a["evc"],
+                         a["box"], a["ncell"], a["cellw"], a["evp"], a["evc"],
                          a["heap"], a["hpos"], a["hkey"])
         self.observers = []
 
@@ -232,7 +231,7 @@ class Simulation:
         code = _loop.run_loop(
             a["P"], a["ncoll"], a["tlast"], a["burst"], a["images"],
             a["cellc"], a["head"], a["nxt"], a["prv"], a["box"], a["ncell"], a["cellw"],
-            a["mass"], self._kind, a["params"], a["evt"], a["evp"], a["evc"],
+            a["mass"], self._kind, a["params"], a["evp"], a["evc"],
             a["heap"], a["hpos"], a["hkey"], a["fs"], a["ist"], target, stop_t, self.rebase_every,
             self.rescale_every, self.rescale_temperature, self.collapse_collisions,
             self.collapse_rel_dt, self.idle_limit if stop_c < _NO_LIMIT else 0)
@@ -421,7 +420,7 @@ class Simulation:
             "box": ((dim,), np.float64), "ncell": ((dim,), np.int64),
             "cellw": ((dim,), np.float64),
             "mass": ((n,), np.float64), "params": ((3,), np.float64),
-            "evt": ((n,), np.float64), "evp": ((n,), np.int64), "evc": ((n,), np.int64),
+            "evp": ((n,), np.int64), "evc": ((n,), np.int64),
             "heap": ((n,), np.int64), "hpos": ((n,), np.int64), "hkey": ((n,), np.float64),
             "fs": ((_loop.N_FS,), np.float64), "ist": ((_loop.N_IST,), np.int64),
         }

@@ -20,7 +20,7 @@ from numba import njit
 from .cells import build_cells, cell_insert, cell_remove, linear_index
 from .collide import collide
 from .layout import T, V, X
-from .predict import NO_EVENT, predict
+from .predict import predict
 from .queue import heap_build, heap_update
 
 T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(9)
@@ -37,25 +37,33 @@ STOP_IDLE = 5
 
 
 @njit(cache=True)
-def predict_all(t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc, heap, hpos,
-                hkey):
+def predict_all(t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc, heap, hpos, hkey):
+    """Predict every particle's event at engine time t and rebuild the queue."""
+    key = np.empty(P.shape[0])
     for i in range(P.shape[0]):
-        predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-    heap_build(heap, hpos, hkey, evt)
+        key[i] = predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc)
+    heap_build(heap, hpos, hkey, key)
 
 
 @njit(cache=True)
-def initialize(P, ncoll, cellc, head, nxt, prv, box, ncell, cellw, evt, evp, evc, heap, hpos,
-               hkey):
+def initialize(P, ncoll, cellc, head, nxt, prv, box, ncell, cellw, evp, evc, heap, hpos, hkey):
     """Cells and the first event of every particle, all clocks at engine time 0."""
     P[:, T] = 0.0
     build_cells(P, cellc, head, nxt, prv, cellw, ncell)
-    predict_all(0.0, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc, heap, hpos,
-                hkey)
+    predict_all(0.0, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc, heap, hpos, hkey)
+
+
+@njit(cache=True, inline="always")
+def _advance(i, t, P, dim):
+    """Move particle i along its straight line to engine time t (its clock becomes t)."""
+    dt = t - P[i, T]
+    for k in range(dim):
+        P[i, X + k] += P[i, V + k] * dt
+    P[i, T] = t
 
 
 @njit(cache=True)
-def rebase(t, P, dim, evt, hkey, fs, ist):
+def rebase(t, P, dim, hkey, fs, ist):
     """Move every particle to engine time t and make t the new time origin.
 
     Keeps clocks small so that positions keep full precision over long runs. Event times shift
@@ -64,11 +72,8 @@ def rebase(t, P, dim, evt, hkey, fs, ist):
     for p in range(hkey.shape[0]):
         hkey[p] -= t
     for i in range(P.shape[0]):
-        dt = t - P[i, T]
-        for k in range(dim):
-            P[i, X + k] += P[i, V + k] * dt
+        _advance(i, t, P, dim)
         P[i, T] = 0.0
-        evt[i] -= t
     fs[BASE] = fs[TRUE_NOW]
     fs[T_NOW] = 0.0
     ist[REBASES] += 1
@@ -109,7 +114,7 @@ def rescale(target_temperature, mass, P, dim, fs, ist):
 @njit(cache=True)
 def run_loop(P, ncoll, tlast, burst, images, cellc, head, nxt, prv,
              box, ncell, cellw, mass, kind, params,
-             evt, evp, evc, heap, hpos, hkey, fs, ist,
+             evp, evc, heap, hpos, hkey, fs, ist,
              stop_collisions, stop_time, rebase_every, rescale_every, rescale_temperature,
              collapse_collisions, collapse_rel_dt, idle_limit):
     """Process events until ``ist[COLLISIONS] == stop_collisions`` or true time would pass
@@ -153,24 +158,17 @@ def run_loop(P, ncoll, tlast, burst, images, cellc, head, nxt, prv,
             if evc[i] != ncoll[p]:
                 # the partner collided since this was predicted
                 ist[STALE] += 1
-                dt = te - P[i, T]
-                for k in range(dim):
-                    P[i, X + k] += P[i, V + k] * dt
-                P[i, T] = te
-                predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-                heap_update(i, evt[i], heap, hpos, hkey)
+                _advance(i, te, P, dim)
+                t_next = predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc)
+                heap_update(i, t_next, heap, hpos, hkey)
                 continue
-            dti = te - P[i, T]
-            dtp = te - P[p, T]
-            for k in range(dim):
-                P[i, X + k] += P[i, V + k] * dti
-                P[p, X + k] += P[p, V + k] * dtp
-            P[i, T] = te
-            P[p, T] = te
+            _advance(i, te, P, dim)
+            _advance(p, te, P, dim)
             now_true = base + scale * te
             inv_scale = 1.0 / scale
             since_i = now_true - tlast[i]
             since_p = now_true - tlast[p]
+            collapsed = False
             if collide(i, p, P, box, mass, kind, params, inv_scale, since_i, since_p, out):
                 ist[COLLISIONS] += 1
                 ist[IDLE] = 0
@@ -194,41 +192,35 @@ def run_loop(P, ncoll, tlast, burst, images, cellc, head, nxt, prv,
                         burst[p] += 1
                     else:
                         burst[p] = 0
-                    if burst[i] > collapse_collisions or burst[p] > collapse_collisions:
+                    collapsed = burst[i] > collapse_collisions or burst[p] > collapse_collisions
+                    if collapsed:
+                        # stop after the two partners are re-predicted, below
                         ist[BAD_I] = i
                         ist[BAD_J] = p
-                        predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-                        heap_update(i, evt[i], heap, hpos, hkey)
-                        predict(p, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-                        heap_update(p, evt[p], heap, hpos, hkey)
-                        return STOP_COLLAPSE
                 nc = ist[COLLISIONS]
-                if rescale_every > 0 and nc % rescale_every == 0:
-                    rebase(te, P, dim, evt, hkey, fs, ist)
+                if not collapsed and rescale_every > 0 and nc % rescale_every == 0:
+                    rebase(te, P, dim, hkey, fs, ist)
                     rescale(rescale_temperature, mass, P, dim, fs, ist)
                     predict_all(0.0, P, ncoll, cellc, head, nxt, box, ncell, cellw,
-                                evt, evp, evc, heap, hpos, hkey)
+                                evp, evc, heap, hpos, hkey)
                     continue
-                if rebase_every > 0 and nc % rebase_every == 0:
-                    rebase(te, P, dim, evt, hkey, fs, ist)
+                if not collapsed and rebase_every > 0 and nc % rebase_every == 0:
+                    rebase(te, P, dim, hkey, fs, ist)
                     te = 0.0
             else:
                 ist[STALE] += 1
-            predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-            heap_update(i, evt[i], heap, hpos, hkey)
-            predict(p, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-            heap_update(p, evt[p], heap, hpos, hkey)
-        elif p == NO_EVENT:
-            # cannot happen with te finite; keep the heap consistent anyway
-            evt[i] = np.inf
-            heap_update(i, evt[i], heap, hpos, hkey)
+            t_next = predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc)
+            heap_update(i, t_next, heap, hpos, hkey)
+            t_next = predict(p, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc)
+            heap_update(p, t_next, heap, hpos, hkey)
+            if collapsed:
+                return STOP_COLLAPSE
         else:
+            # a cell crossing (p = −1 − wall); "no event" (NO_EVENT) only ever has an infinite
+            # time, which stopped the loop above
             w = -1 - p
             k = w // 2
-            dt = te - P[i, T]
-            for a in range(dim):
-                P[i, X + a] += P[i, V + a] * dt
-            P[i, T] = te
+            _advance(i, te, P, dim)
             cell_remove(i, linear_index(cellc, i, ncell), head, nxt, prv)
             if w % 2 == 1:
                 c = cellc[i, k] + 1
@@ -245,5 +237,5 @@ def run_loop(P, ncoll, tlast, burst, images, cellc, head, nxt, prv,
             cellc[i, k] = c
             cell_insert(i, linear_index(cellc, i, ncell), head, nxt, prv)
             ist[CROSSINGS] += 1
-            predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc)
-            heap_update(i, evt[i], heap, hpos, hkey)
+            t_next = predict(i, te, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc)
+            heap_update(i, t_next, heap, hpos, hkey)

@@ -26,8 +26,10 @@ def _periodic(c, n, length):
 
 
 @njit(cache=True)
-def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc):
-    """Store in (evt, evp, evc)[i] the earliest event of particle i after time t.
+def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evp, evc):
+    """The time of the earliest event of particle i after time t; its partner code and the
+    partner's collision counter go to ``evp[i]``, ``evc[i]`` (the time itself lives only in
+    the event queue).
 
     Particle i must be synchronised to t (``P[i, T] == t``); every other particle j is taken at
     its own clock and moved along its straight line to t. A neighbour cell across the periodic
@@ -80,9 +82,9 @@ def predict(i, t, P, ncoll, cellc, head, nxt, box, ncell, cellw, evt, evp, evc):
                             best = tc
                             partner = j
                     j = nxt[j]
-    evt[i] = t + best
     evp[i] = partner
     if partner >= 0:
         evc[i] = ncoll[partner]
     else:
         evc[i] = -1
+    return t + best

@@ -1,7 +1,7 @@
 """The event calendar: an indexed 4-ary min-heap of particles with the keys stored inline.
 
 ``heap[p]`` is the particle at heap slot p, ``hkey[p]`` its event time (a copy kept beside it, so
-sifting compares contiguous keys instead of chasing ``evt[heap[c]]`` through memory), and
+sifting compares contiguous keys instead of chasing a per-particle key through memory), and
 ``hpos[i]`` the slot of particle i. A 4-ary heap halves the depth of a binary one and its four
 children share a cache line. Update of one key is O(log N); ties keep a deterministic order.
 """
