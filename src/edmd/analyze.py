@@ -37,6 +37,7 @@ import time as _time
 import numpy as np
 
 from .errors import EdmdError
+from .io.files import atomic_file
 
 __all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
            "ANALYSIS_FILE", "FIGURES_DIR"]
@@ -590,11 +591,8 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
                         for k, v in figs.paths.items()} if figs else {})}
     out = _clean(out)
     if write:
-        path = os.path.join(run.dir, ANALYSIS_FILE)
-        tmp = path + ".tmp"
-        with open(tmp, "w") as f:
+        with atomic_file(os.path.join(run.dir, ANALYSIS_FILE), "w") as f:
             json.dump(out, f, indent=1, allow_nan=False)
-        os.replace(tmp, path)
     return out
 
 

@@ -12,7 +12,6 @@ import json
 import os
 import time
 
-import numpy as np
 
 
 def _thermalization_figure(out: str, quick: bool, log) -> dict:

@@ -11,6 +11,8 @@ import mimetypes
 import os
 from dataclasses import dataclass, field
 
+from .io.files import atomic_write_text
+
 
 @dataclass
 class Section:
@@ -80,8 +82,5 @@ def render(title: str, sections: list[Section], intro: str = "") -> str:
 def write_report(path, title: str, sections: list[Section], intro: str = "") -> str:
     """Write the report to ``path`` (atomically) and return the path."""
     path = os.fspath(path)
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(render(title, sections, intro))
-    os.replace(tmp, path)
+    atomic_write_text(path, render(title, sections, intro))
     return path

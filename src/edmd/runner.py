@@ -46,6 +46,7 @@ import numpy as np
 from .errors import EdmdError, InvalidStateError, SimulationError
 from .io import config as _cfg
 from .io.config import Config, ConfigError, ConfigProblem
+from .io.files import atomic_write_text
 from .observe import Observer
 
 __all__ = ["run_directory", "resume_directory", "build_state", "RunResult", "RunUsageError",
@@ -165,28 +166,6 @@ def _check_record(config: Config, state, text: str | None = None,
 
 
 # ------------------------------------------------------------------------------- files
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def _atomic_write_text(path: str, text: str) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".edmd-", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _umask_mode())  # mkstemp makes 0600 files; use the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _check_writable(out_dir: str, need_bytes: int) -> None:
     """Create ``out_dir`` and prove it writable (a real file is written, synced and removed);
     check the disk has room for ``need_bytes``."""
@@ -288,7 +267,7 @@ def _truncate_csv(path: str, rows: int) -> None:
         lines = f.readlines()
     if len(lines) <= rows + 1:
         return
-    _atomic_write_text(path, "".join(lines[: rows + 1]))
+    atomic_write_text(path, "".join(lines[: rows + 1]))
 
 
 # ------------------------------------------------------------------------------- recorders
@@ -696,7 +675,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
         for name in (THERMO_FILE, TRAJECTORY_FILE, SUBBOX_FILE, CHECKPOINT_FILE):
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(os.path.join(out_dir, name))
-        _atomic_write_text(os.path.join(out_dir, CONFIG_FILE),
+        atomic_write_text(os.path.join(out_dir, CONFIG_FILE),
                            text if text is not None else _cfg.dumps_toml(cfg))
         resolved = _cfg.resolve(cfg)
         resolved["overrides"] = overrides
@@ -715,7 +694,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
                                          if cfg.run.rescale_every > 0 else None),
         }
         resolved["resumes"] = []
-        _atomic_write_text(os.path.join(out_dir, RESOLVED_FILE), json.dumps(resolved, indent=2) + "\n")
+        atomic_write_text(os.path.join(out_dir, RESOLVED_FILE), json.dumps(resolved, indent=2) + "\n")
 
         rescale = resolved["derived"]["rescale_every_collisions"]
         sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale)
@@ -800,7 +779,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
             {"from_collisions": sim.collisions, "from_time": sim.time,
              "target_collisions": target_c, "target_time": target_t,
              "edmd_version": _version()})
-        _atomic_write_text(res_path, json.dumps(resolved, indent=2) + "\n")
+        atomic_write_text(res_path, json.dumps(resolved, indent=2) + "\n")
         log.info("resuming %s at %d collisions (c = %.6g per particle), t = %.6g", out_dir,
                  sim.collisions, sim.collisions_per_particle, sim.time)
         return _loop(sim, rec, out_dir, cfg, target_c, target_t,

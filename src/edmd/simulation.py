@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 
@@ -26,7 +25,8 @@ from .engine import layout as _L
 from .engine.cells import grid_shape
 from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterError,
                      SimulationError)
-from .state import State, wrap
+from .io.files import atomic_file
+from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
 CHECKPOINT_VERSION = 2
@@ -365,21 +365,8 @@ class Simulation:
         meta["extra"] = extra or {}
         arrays = {k: self._a[k] for k in _ARRAYS}
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-        d = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=".edmd-ckpt-", dir=d)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a checkpoint is an ordinary file
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_file(path, "wb") as f:
+            np.savez(f, **arrays)
 
     @staticmethod
     def read_checkpoint(path) -> tuple[dict, dict]:

@@ -24,7 +24,6 @@ pooled velocities, assumed independent).
 from __future__ import annotations
 
 import json
-import math
 import os
 
 import matplotlib.pyplot as plt

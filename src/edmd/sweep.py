@@ -66,6 +66,7 @@ import traceback
 import numpy as np
 
 from .errors import EdmdError
+from .io.files import atomic_file, atomic_write_text
 
 __all__ = ["run_sweep", "sweep_report", "load_sweep", "SweepResult", "SweepError", "Sweep",
            "job_id", "normalize", "DONE_FILE", "STATEPOINT_FILE"]
@@ -362,9 +363,7 @@ def _checkpoint_complete(job_dir: str) -> bool:
 
 
 def _write_json(path: str, obj) -> None:
-    from .runner import _atomic_write_text
-
-    _atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=True) + "\n")
+    atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=True) + "\n")
 
 
 def run_job(job_dir: str, config: dict, analysis: dict | None = None, attempt: int = 1) -> dict:
@@ -481,9 +480,7 @@ def _init_workspace(out_dir: str, sweep: Sweep) -> str:
         os.makedirs(d, exist_ok=True)
         sp = os.path.join(d, STATEPOINT_FILE)
         if not os.path.exists(sp):
-            from .runner import _atomic_write_text
-
-            _atomic_write_text(sp, json.dumps(r.statepoint))
+            atomic_write_text(sp, json.dumps(r.statepoint))
     return ws
 
 
@@ -778,19 +775,17 @@ def write_tables(out_dir: str, rows: list[dict], summary: list[dict]) -> dict:
     files = {}
     for name, data in ((RESULTS, rows), (SUMMARY, summary)):
         pth = os.path.join(out_dir, f"{name}.parquet")
-        tmp = pth + ".tmp"
-        pq.write_table(_arrow_table(data), tmp)
-        os.replace(tmp, pth)
+        with atomic_file(pth, "wb") as f:
+            pq.write_table(_arrow_table(data), f)
         files[f"{name}_parquet"] = pth
         cpath = os.path.join(out_dir, f"{name}.csv")
         cols = _columns(data)
-        with open(cpath + ".tmp", "w", newline="", encoding="utf-8") as f:
+        with atomic_file(cpath, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(cols)
             for r in data:
                 w.writerow(["" if r.get(c) is None else
                             (repr(r[c]) if isinstance(r.get(c), float) else r[c]) for c in cols])
-        os.replace(cpath + ".tmp", cpath)
         files[f"{name}_csv"] = cpath
     return files
 

@@ -227,7 +227,7 @@ def equation_of_state(sim, collisions_equilibrate: float = 50.0, blocks: int = 2
         raise InvalidParameterError(f"blocks must be >= 2 for an error estimate, got {blocks}")
     n, dim = st.n, st.dim
     sigma, m = float(st.diameters[0]), float(st.masses[0])
-    volume, eta = st.volume, st.packing_fraction
+    eta = st.packing_fraction
     ceq = _collisions(collisions_equilibrate, n)
     cblk = _collisions(collisions_per_block, n)
     if cblk < 1:
