@@ -499,7 +499,8 @@ def _exact_dt(now: float, target: float) -> float:
     return target - now  # pragma: no cover
 
 
-def _reached(sim, target_c: int | None, target_t: float | None) -> bool:
+def target_reached(sim, target_c: int | None, target_t: float | None) -> bool:
+    """True once the run has reached its collision target or its time target (either given)."""
     return ((target_c is not None and sim.collisions >= target_c)
             or (target_t is not None and sim.time >= target_t))
 
@@ -533,7 +534,7 @@ def _loop(sim, rec: _Recorders, out_dir: str, config: Config, target_c, target_t
                      _describe_target(sim.n, target_c, target_t), out_dir)
             bar = _Progress(progress, target_c, target_t, sim.collisions, sim.time, sim.n)
             with _redirect_logging(bar):
-                while not _reached(sim, target_c, target_t):
+                while not target_reached(sim, target_c, target_t):
                     c_lim = chunk
                     if target_c is not None:
                         c_lim = min(c_lim, target_c - sim.collisions)
@@ -756,7 +757,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
             if collisions_per_particle is not None:
                 target_c = _per_particle_to_collisions(collisions_per_particle, n)
             target_t = None if time is None else float(time)
-        if _reached(sim, target_c, target_t):
+        if target_reached(sim, target_c, target_t):
             raise RunUsageError(
                 f"the run in {out_dir} is already at {sim.collisions} collisions (c = "
                 f"{sim.collisions_per_particle:.6g} per particle), t = {sim.time:.6g}, which "

@@ -180,6 +180,17 @@ def _derive_seeds(seed: int, n: int) -> list[int]:
             for c in np.random.SeedSequence(seed).spawn(n)]
 
 
+def _read_toml(path: str, missing: str, invalid: str) -> dict:
+    """A TOML file as a dict; SweepError with the given messages when absent or invalid."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise SweepError(missing) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{invalid}: {exc}") from None
+
+
 def load_sweep(sweep) -> Sweep:
     """Read a sweep file (path) or dict and expand it into its runs (see the module docstring).
     Raises :class:`SweepError` for a malformed sweep (the run configs are validated later, per
@@ -190,13 +201,7 @@ def load_sweep(sweep) -> Sweep:
     else:
         source = os.path.abspath(os.fspath(sweep))
         where = os.path.dirname(source)
-        try:
-            with open(source, "rb") as f:
-                spec = tomllib.load(f)
-        except FileNotFoundError:
-            raise SweepError(f"there is no sweep file {source}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise SweepError(f"{source}: not valid TOML: {exc}") from None
+        spec = _read_toml(source, f"there is no sweep file {source}", f"{source}: not valid TOML")
     unknown = set(spec) - _SWEEP_KEYS
     if unknown:
         raise SweepError(f"unknown sweep key(s) {sorted(unknown)}; a sweep file has "
@@ -204,13 +209,8 @@ def load_sweep(sweep) -> Sweep:
     base = spec.get("base", {})
     if isinstance(base, str):
         path = base if os.path.isabs(base) else os.path.join(where, base)
-        try:
-            with open(path, "rb") as f:
-                base = tomllib.load(f)
-        except FileNotFoundError:
-            raise SweepError(f"the base config {path} does not exist") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise SweepError(f"the base config {path} is not valid TOML: {exc}") from None
+        base = _read_toml(path, f"the base config {path} does not exist",
+                          f"the base config {path} is not valid TOML")
     elif not isinstance(base, dict):
         raise SweepError("base must be a path to a run config or an inline table")
     seed = spec.get("seed", 0)
@@ -354,12 +354,12 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
 def _checkpoint_complete(job_dir: str) -> bool:
     """Whether the checkpoint already reaches the run's target (the process was killed after
     the final checkpoint and before the marker)."""
-    from .runner import CHECKPOINT_FILE, _reached
+    from .runner import CHECKPOINT_FILE, target_reached
     from .simulation import Simulation
 
     sim = Simulation.load(os.path.join(job_dir, CHECKPOINT_FILE))
     extra = sim.checkpoint_extra.get("runner") or {}
-    return _reached(sim, extra.get("target_collisions"), extra.get("target_time"))
+    return target_reached(sim, extra.get("target_collisions"), extra.get("target_time"))
 
 
 def _write_json(path: str, obj) -> None:
