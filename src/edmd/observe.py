@@ -349,9 +349,14 @@ class ThermoLog(Observer):
     - ``dissipated_energy``: kinetic energy lost in collisions since the start (true units);
     - ``momentum_x``, ``momentum_y`` (, ``momentum_z``): total momentum Σ m v;
     - ``collision_rate``: collisions per particle per unit time over the interval,
-      ω = 2 ΔC / (N Δt).
+      ω = 2 ΔC / (N Δt);
+    - with walls (:class:`edmd.Boundaries`), per wall ``wall_pressure_y_lower``,
+      ``wall_pressure_y_upper``, …: the normal momentum the wall took up over the interval
+      per time and area, ΔJ / (Δt A), A = V / L_k; and ``wall_work``: the kinetic energy all
+      walls have put in since the start (negative: taken out).
 
-    ``pressure``, ``compressibility`` and ``collision_rate`` are NaN on the first row (no interval)
+    ``pressure``, ``compressibility``, ``collision_rate`` and the wall pressures are NaN on
+    the first row (no interval)
     and for a zero-length interval. The log keeps its previous sample between runs, so a later
     run continues the table.
     """
@@ -372,6 +377,7 @@ class ThermoLog(Observer):
         self._mass = st.masses.copy()
         self._msum = st.masses.sum()
         self._volume = st.volume
+        self._box = st.box.copy()
         pairs = np.column_stack([st.diameters, st.masses])
         uniq, inverse, counts = np.unique(pairs, axis=0, return_inverse=True, return_counts=True)
         self._species_of = inverse.reshape(-1)
@@ -379,21 +385,31 @@ class ThermoLog(Observer):
         self.species = [{"index": s, "diameter": float(d), "mass": float(m), "count": int(c)}
                         for s, ((d, m), c) in enumerate(zip(uniq, counts))]
         comps = "xyz"[: self._dim]
+        self._walled = sim.boundaries.axes(self._dim)
+        walls = [f"wall_pressure_{'xyz'[k]}_{end}" for k in self._walled
+                 for end in ("lower", "upper")]
         self._columns = (list(self._HEAD) + [f"temperature_{s}" for s in range(len(uniq))]
                          + list(self._TAIL) + [f"momentum_{c}" for c in comps]
-                         + ["collision_rate"])
+                         + ["collision_rate"] + walls + (["wall_work"] if walls else []))
 
     def state_dict(self) -> dict:
         """What a resumed run needs to continue the log exactly: the previous sample (time,
         collisions, virial sum, temperature), from which the next interval's pressure and
         collision rate are computed. JSON-able."""
         p = self._prev
-        return {"prev": None if p is None else [float(p[0]), int(p[1]), float(p[2]), float(p[3])]}
+        if p is None:
+            return {"prev": None}
+        out = {"prev": [float(p[0]), int(p[1]), float(p[2]), float(p[3])]}
+        if p[4] is not None:
+            out["prev_wall_impulse"] = p[4].tolist()
+        return out
 
     def load_state_dict(self, state: dict) -> None:
         """Inverse of :meth:`state_dict`."""
         p = state.get("prev")
-        self._prev = None if p is None else (float(p[0]), int(p[1]), float(p[2]), float(p[3]))
+        w = state.get("prev_wall_impulse")
+        self._prev = None if p is None else (float(p[0]), int(p[1]), float(p[2]), float(p[3]),
+                                             None if w is None else np.array(w, np.float64))
 
     def record(self, sim):
         if self._columns is None:
@@ -412,18 +428,24 @@ class ThermoLog(Observer):
         ke = float(0.5 * np.sum(m[:, None] * v**2))
         a2 = sonine_a2(v, m) if temp > 0 else math.nan
         time, coll, virial = sim.time, sim.collisions, sim.virial_sum
+        impulse = sim.wall_impulse[list(self._walled)] if self._walled else None
         pressure = z = rate = math.nan
+        on_walls = np.full(2 * len(self._walled), math.nan)
         if self._prev is not None:
-            t0, c0, w0, temp0 = self._prev
+            t0, c0, w0, temp0, j0 = self._prev
             dt = time - t0
             if dt > 0:
                 t_mean = 0.5 * (temp0 + temp)
                 pressure = (n * t_mean + (virial - w0) / (d * dt)) / self._volume
                 z = pressure * self._volume / (n * t_mean) if t_mean > 0 else math.nan
                 rate = 2.0 * (coll - c0) / (n * dt)
-        self._prev = (time, coll, virial, temp)
+                if impulse is not None and j0 is not None:
+                    area = self._volume / self._box[list(self._walled)]
+                    on_walls = ((impulse - j0) / (dt * area[:, None])).ravel()
+        self._prev = (time, coll, virial, temp, impulse)
+        walls = (*map(float, on_walls), float(sim.wall_work.sum())) if self._walled else ()
         self._rows.append((time, coll, 2.0 * coll / n, temp, *map(float, t_species), ke,
-                           pressure, z, a2, sim.dissipated_energy, *map(float, p), rate))
+                           pressure, z, a2, sim.dissipated_energy, *map(float, p), rate, *walls))
 
     # -------------------------------------------------------------- export
     @property

@@ -26,6 +26,13 @@ accepted only within the horizon H = min_a (L_a − σ_max) / (max_i v_ia − mi
 earliest candidate lies beyond H, all particles just fly for H (no collision can happen in that
 interval) and the search is repeated. This keeps the oracle exact even in dilute systems where
 the next collision is several box lengths of flight away.
+
+Walls (``boundaries``, :mod:`edmd.boundary`; deterministic kinds only: :class:`~edmd.Wall`,
+:class:`~edmd.SawtoothWall`). On a walled axis there are no images (no shift, no minimum image)
+and a particle of radius a meets the walls at x = a and x = L − a; the next wall hit of every
+particle competes with the next pair collision, and a hit sets the normal velocity component by
+the wall's :meth:`~edmd.boundary.WallModel.reflect`. Hits are recorded separately from the
+collisions (``wall_hits``) with the momentum and energy each wall received.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boundary import as_boundaries
 from .errors import InvalidParameterError, SimulationError
 from .restitution import as_model
 from .state import State, wrap
@@ -64,6 +72,12 @@ class ReferenceResult:
     time: float
     dissipated: float
     virial: float
+    #: (H, 3) int64, one row per wall hit (at ``wall_times``): particle, axis, 1 if the upper wall
+    wall_hits: np.ndarray = None
+    wall_times: np.ndarray = None
+    #: (d, 2) normal momentum taken up and kinetic energy put in by each wall
+    wall_impulse: np.ndarray = None
+    wall_work: np.ndarray = None
 
 
 def _check_collisions(collisions):
@@ -112,7 +126,7 @@ def collision_times(dr: np.ndarray, dv: np.ndarray, sigma: np.ndarray) -> np.nda
 
 
 def run(state: State, restitution=1.0, collisions: int | None = None,
-        time: float | None = None) -> ReferenceResult:
+        time: float | None = None, boundaries=None) -> ReferenceResult:
     """Brute-force event-driven dynamics from ``state`` (taken at time 0; not modified).
 
     Parameters
@@ -122,6 +136,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     collisions : stop after this many pair collisions
     time : stop at this absolute time (simulation units, from 0): the state is advanced by free
         flight to exactly ``time``; collisions at times <= ``time`` are processed, later ones not
+    boundaries : walls of the box (deterministic kinds), as for :class:`edmd.Simulation`
 
     At least one of ``collisions`` and ``time`` must be given; the run stops at whichever comes
     first. Returns a :class:`ReferenceResult`.
@@ -138,7 +153,16 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         raise InvalidParameterError("give collisions= or time= (or both) to say when to stop")
 
     n, dim = state.n, state.dim
+    bounds = as_boundaries(boundaries)
+    bounds.check_dim(dim)
+    if not bounds.deterministic:
+        raise InvalidParameterError("the reference integrator takes deterministic walls only "
+                                    "(no thermal walls)")
+    walled = np.zeros(dim, bool)
+    walled[list(bounds.axes(dim))] = True
     box = state.box.copy()
+    # the minimum image applies on periodic axes only (a period of inf leaves a walled axis)
+    period = np.where(walled, np.inf, box)
     m = state.masses.copy()
     diam = state.diameters.copy()
     # positions at the reference time t_ref (unwrapped: they drift out of the box; only
@@ -152,6 +176,12 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     sigma = 0.5 * (diam[iu] + diam[ju])
     sigma_max = float(diam.max())
     shifts = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=dim))) * box  # (3^d, d)
+    shifts = np.unique(np.where(walled, 0.0, shifts), axis=0)  # no images across a wall
+    radius = 0.5 * diam
+    hits: list[tuple[int, int, int]] = []
+    hit_times: list[float] = []
+    wall_impulse = np.zeros((dim, 2))
+    wall_work = np.zeros((dim, 2))
     last = np.full(n, -np.inf)  # time of each particle's previous collision
 
     times: list[float] = []
@@ -164,7 +194,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         # ---- earliest collision over all pairs and the 3^d images around the minimum image
         r_now = r + v * (t - t_ref)
         dr0 = r_now[iu] - r_now[ju]
-        dr0 -= box * np.round(dr0 / box)
+        dr0 -= np.where(walled, 0.0, box * np.round(dr0 / period))
         dv = v[iu] - v[ju]
         if iu.size:
             dt_all = collision_times(dr0[None, :, :] - shifts[:, None, :], dv[None, :, :],
@@ -175,9 +205,36 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         else:
             dt, p = math.inf, -1
         # ---- horizon within which images beyond +-L cannot be involved
-        spread = v.max(axis=0) - v.min(axis=0)
+        spread = np.where(walled, 0.0, v.max(axis=0) - v.min(axis=0))
         with np.errstate(divide="ignore"):
             horizon = float(np.min(np.where(spread > 0, (box - sigma_max) / spread, np.inf)))
+        # ---- the earliest wall hit (taken if it comes before any collision in the horizon)
+        tw, hit = math.inf, None
+        for k in np.flatnonzero(walled):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_up = np.where(v[:, k] > 0, (box[k] - radius - r_now[:, k]) / v[:, k], np.inf)
+                t_dn = np.where(v[:, k] < 0, (radius - r_now[:, k]) / v[:, k], np.inf)
+            for upper, tt in ((1, t_up), (0, t_dn)):
+                tt = np.maximum(tt, 0.0)
+                p_w = int(np.argmin(tt))
+                if tt[p_w] < tw:
+                    tw, hit = float(tt[p_w]), (p_w, int(k), upper)
+        if hit is not None and tw < dt and tw <= horizon and (t_stop is None or t + tw <= t_stop):
+            t = t + tw
+            r = r + v * (t - t_ref)
+            t_ref = t
+            p_w, k, upper = hit
+            inward = -1.0 if upper else 1.0
+            vn = float(v[p_w, k]) * inward
+            before = 0.5 * m[p_w] * float(v[p_w] @ v[p_w])
+            out = float(bounds.wall(k, bool(upper)).reflect(vn, float(m[p_w])))
+            v[p_w, k] = out * inward
+            wall_impulse[k, upper] += m[p_w] * (out - vn)
+            wall_work[k, upper] += 0.5 * m[p_w] * float(v[p_w] @ v[p_w]) - before
+            hits.append(hit)
+            hit_times.append(t)
+            empty_steps = 0
+            continue
 
         if dt > horizon or math.isinf(dt):  # no collision before t + horizon: fly, look again
             if t_stop is not None and t + horizon >= t_stop:
@@ -211,7 +268,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         t_ref = t
         i, j = int(iu[p]), int(ju[p])
         rij = r[i] - r[j]
-        rij -= box * np.round(rij / box)  # minimum image at contact
+        rij -= np.where(walled, 0.0, box * np.round(rij / period))  # minimum image at contact
         e = rij / math.sqrt(float(rij @ rij))
         g = float((v[i] - v[j]) @ e)  # < 0: approaching
         mu = m[i] * m[j] / (m[i] + m[j])
@@ -235,4 +292,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         time=float(t),
         dissipated=float(dissipated),
         virial=float(virial),
+        wall_hits=np.array(hits, dtype=np.int64).reshape(-1, 3),
+        wall_times=np.array(hit_times, dtype=np.float64),
+        wall_impulse=wall_impulse,
+        wall_work=wall_work,
     )

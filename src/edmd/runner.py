@@ -156,7 +156,8 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
         return State.random(
             sc.n, sc.dim, packing_fraction=sc.packing_fraction, box=sc.box,
             temperature=sc.temperature, diameters=diam, masses=masses, seed=sc.seed,
-            velocity_distribution=sc.velocity_distribution, method=sc.placement)
+            velocity_distribution=sc.velocity_distribution, method=sc.placement,
+            walls=config.boundary.walled_axes())
     except InvalidStateError as exc:
         key = ("system", "box" if sc.box is not None else "packing_fraction")
         line = _cfg.find_key_line(text, key) if text else None
@@ -468,7 +469,7 @@ class _Recorders:
         th = saved.get("thermo", {})
         self.thermo = ThermoLog(Every(collisions=self.k_thermo, start=int(th.get("next", 0))))
         if th.get("prev") is not None:
-            _set_thermo_prev(self.thermo, th["prev"])
+            _set_thermo_prev(self.thermo, th)
         self.thermo_written = 0  # rows of this session's ThermoLog already in the file
         self.thermo_path = os.path.join(out_dir, THERMO_FILE)
         self.thermo_rows = int(th.get("rows", 0))
@@ -548,7 +549,7 @@ class _Recorders:
     def state(self, sim) -> dict:
         """What a resume needs, JSON-able (stored in the checkpoint's ``extra``)."""
         out = {"thermo": {"next": int(self.thermo.next_trigger(sim)[0]), "rows": self.thermo_rows,
-                          "prev": _get_thermo_prev(self.thermo)},
+                          **_get_thermo_prev(self.thermo)},
                "snapshots": {"frames": self.frames,
                              "next": (int(self.snapshots.next_trigger(sim)[0])
                                       if self.snapshots is not None else None)}}
@@ -574,12 +575,13 @@ def _fsync(path: str) -> None:
 
 
 def _get_thermo_prev(thermo):
-    """The ThermoLog's previous sample (needed for the pressure over the next interval)."""
-    return thermo.state_dict()["prev"]
+    """The ThermoLog's previous sample (needed for the pressures over the next interval):
+    its state dict, whose "prev" is the list older checkpoints stored alone."""
+    return thermo.state_dict()
 
 
-def _set_thermo_prev(thermo, prev) -> None:
-    thermo.load_state_dict({"prev": prev})
+def _set_thermo_prev(thermo, th) -> None:
+    thermo.load_state_dict({k: th[k] for k in ("prev", "prev_wall_impulse") if k in th})
 
 
 class _Snapshots(Observer):
@@ -869,6 +871,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "box": state.box.tolist(), "packing_fraction": state.packing_fraction,
             "number_density": state.number_density, "temperature": state.temperature,
             "restitution_model": cfg.model.restitution_model().to_dict(),
+            "boundaries": cfg.boundary.boundaries().to_dict(),
             "target_collisions": target_c, "target_time": target_t,
             "thermo_every_collisions": _per_particle_to_collisions(cfg.record.thermo_every, n),
             "snapshot_every_collisions": (_per_particle_to_collisions(cfg.record.snapshot_every, n)
@@ -882,7 +885,8 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
         atomic_write_text(os.path.join(out_dir, RESOLVED_FILE), json.dumps(resolved, indent=2) + "\n")
 
         rescale = resolved["derived"]["rescale_every_collisions"]
-        sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale)
+        sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale,
+                         boundaries=cfg.boundary.boundaries(), seed=cfg.boundary.seed)
         rec = _Recorders(out_dir, cfg, n)
         if rec.snapshots is None:
             rec.write_frame(sim)  # the first frame; the last is written at the end

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import boundary as _boundary
 from . import restitution as _restitution
 from .engine import layout as _L
 from .engine import loop as _loop
@@ -28,19 +29,21 @@ from .engine.queue import ID, KEY, QOFF, heap_build
 from .engine.storage import resort, spatial_order
 from .engine.validate import check_state, require_memory, simulation_bytes
 from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterError,
-                     SimulationError)
+                     InvalidStateError, SimulationError)
 from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 5: the arrays of version 4, and the names of the scalar entries in the metadata
-CHECKPOINT_VERSION = 5
+#: version 6: the arrays of version 5 and the box's walls (``Walls``), the boundaries in the
+#: metadata
+CHECKPOINT_VERSION = 6
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
-#: version 4 had no names for the scalars, which were those of version 5)
-CHECKPOINT_READS = (2, 3, 4, 5)
+#: version 4 had no names for the scalars, which were those of version 5; version 5 had no
+#: walls)
+CHECKPOINT_READS = (2, 3, 4, 5, 6)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -107,6 +110,13 @@ def _from_v4(data) -> None:
     ist = data.get("ist")
     if ist is not None and ist.shape == (len(_E.COUNTS) - 1,):
         data["ist"] = np.append(ist, np.int64(0))
+
+
+def _from_v5(data) -> None:
+    """Turn a version-5 (or converted older) checkpoint into version 6: a periodic box (no
+    wall rows) and a random stream that was never used."""
+    if "wall_kind" not in data:
+        data.update(_E.allocate(0, 0, 0, _E.Walls))
 
 
 #: schemes of event detection (``Simulation(scheme=...)``)
@@ -190,13 +200,21 @@ class Simulation:
     resort_every : collisions between re-sorts of the particles' storage along the Morton curve
         of their cells (:mod:`edmd.engine.storage`; 0 never; default :func:`default_resort_every`).
         A re-sort renames particles inside the engine only: results are unchanged.
+    boundaries : the box's boundaries (:class:`edmd.Boundaries` or a dict such as
+        ``{"y": edmd.Wall()}``; default: periodic on every axis). Every particle must lie at
+        least its radius inside a wall (``State.random(..., walls="y")`` places them so).
+        Walls need the cell scheme.
+    seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
+        walls): the same state, settings and seed give the same run; give independent replicas
+        different seeds. The stream's state is part of every checkpoint: a resumed run draws
+        what an uninterrupted one would.
     """
 
     def __init__(self, state: State, restitution=1.0, *, rescale_every: int | None = None,
                  rescale_temperature: float | None = None, rebase_every: int | None = None,
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
                  scheme: str = "auto", shell: float | None = None,
-                 resort_every: int | None = None):
+                 resort_every: int | None = None, boundaries=None, seed: int = 0):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
@@ -204,7 +222,19 @@ class Simulation:
             rescale_temperature = state.temperature
         self._configure(_restitution.as_model(restitution), n, rescale_every,
                         rescale_temperature, rebase_every, collapse_collisions, collapse_rel_dt,
-                        scheme, shell, resort_every)
+                        scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim)
+        walled = bool(self.boundaries.axes(dim))
+        if walled:
+            hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
+                                         self.boundaries, tol=1e-9)
+            if hit is not None:
+                i, k, upper = hit
+                raise InvalidStateError(
+                    f"particle {i} reaches through the {'upper' if upper else 'lower'} wall of "
+                    f"axis {'xyz'[k]}: its centre is at {state.positions[i, k]:.6g}, closer than "
+                    f"its radius {0.5 * state.diameters[i]:g} to "
+                    f"{state.box[k] if upper else 0.0:g}; place the particles with "
+                    f"State.random(..., walls={'xyz'[k]!r})")
         dmax = float(state.diameters.max())
         delta = 0.5 * self.shell * dmax
         if self.scheme == "auto":
@@ -231,7 +261,7 @@ class Simulation:
             raise InvalidParameterError(
                 f"{n} particles in {ncells} cells: the engine indexes particles and cells with "
                 "32-bit integers (below 2**31); use fewer particles or a smaller box")
-        a = _E.allocate(n, dim, ncells, capacity=capacity)
+        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled)
         # Engine particle k is the user's particle order[k]: particles are stored in a
         # space-filling (Morton) order of their cells, so that neighbours in space are
         # neighbours in memory. Every read-out maps back to the user's order.
@@ -246,6 +276,8 @@ class Simulation:
         a["box"][:] = state.box
         a["ncell"][:], a["cellw"][:] = ncell, cellw
         a["params"][:] = self.model.lower()[1]
+        a["wall_kind"][:], a["wall_params"][:] = self.boundaries.lower(dim)
+        a["rng"][:] = np.random.SeedSequence(_nonneg_int(seed, "seed")).generate_state(1, np.uint64)
         fs = a["fs"]
         fs[_E.SCALE] = 1.0
         fs[_E.ENERGY] = state.kinetic_energy
@@ -257,11 +289,19 @@ class Simulation:
 
     def _configure(self, model, n, rescale_every, rescale_temperature, rebase_every,
                    collapse_collisions, collapse_rel_dt, scheme, shell,
-                   resort_every=None) -> None:
+                   resort_every, boundaries, dim) -> None:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
         if scheme not in SCHEMES:
             raise InvalidParameterError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+        boundaries.check_dim(dim)
+        self.boundaries = boundaries
+        if boundaries.axes(dim):
+            if scheme == "neighbours":
+                raise InvalidParameterError(
+                    "walls work with the cell scheme only (the neighbour lists would pair "
+                    "particles across a wall): use scheme='cells' or 'auto'")
+            scheme = "cells"
         self.scheme = scheme
         if shell is None:
             shell = DEFAULT_SHELL
@@ -476,6 +516,32 @@ class Simulation:
         """Total kinetic energy lost in inelastic collisions (true units)."""
         return float(self._a["fs"][_E.DISSIPATED])
 
+    def _per_wall(self, name, dtype) -> np.ndarray:
+        """A wall array as (d, 2): [axis, 0 lower / 1 upper wall]; zeros on periodic axes."""
+        a = self._a[name]
+        out = np.zeros((self.dim, 2), dtype)
+        if a.shape[0]:
+            out[:] = a.reshape(self.dim, 2)
+        return out
+
+    @property
+    def wall_impulse(self) -> np.ndarray:
+        """Normal momentum each wall has taken up since the start (true units), shape (d, 2):
+        [axis, lower/upper]. Over a time τ the pressure on a wall is its increase / (τ A), A
+        the wall's area (the product of the other box lengths)."""
+        return self._per_wall("wall_impulse", np.float64)
+
+    @property
+    def wall_work(self) -> np.ndarray:
+        """Kinetic energy each wall has put into the gas since the start (true units; negative:
+        taken out), shape (d, 2)."""
+        return self._per_wall("wall_work", np.float64)
+
+    @property
+    def wall_hits(self) -> np.ndarray:
+        """Particles that have hit each wall since the start, shape (d, 2)."""
+        return self._per_wall("wall_hits", np.int64)
+
     @property
     def velocity_scale(self) -> float:
         """S: engine velocities are S × true velocities (1 unless rescaling is on)."""
@@ -483,7 +549,7 @@ class Simulation:
 
     @property
     def particle_collisions(self) -> np.ndarray:
-        """Collisions each particle took part in (user's particle order)."""
+        """Collisions each particle took part in, wall hits included (user's particle order)."""
         return self._user_order(self._a["ncoll"])
 
     def _user_order(self, engine_array: np.ndarray) -> np.ndarray:
@@ -529,6 +595,7 @@ class Simulation:
             "n": self.n, "dim": self.dim,
             "scalars": {"fs": list(_E.REALS), "ist": list(_E.COUNTS)},
             "scheme": self.scheme, "shell": self.shell, "resort_every": self.resort_every,
+            "boundaries": self.boundaries.to_dict(),
         }
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -578,6 +645,8 @@ class Simulation:
             _from_v3(data)
         if meta["version"] in (2, 3, 4):
             _from_v4(data)
+        if meta["version"] in (2, 3, 4, 5):
+            _from_v5(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):
@@ -602,7 +671,9 @@ class Simulation:
                            meta["rescale_every"], meta["rescale_temperature"],
                            meta["rebase_every"], meta["collapse_collisions"],
                            meta["collapse_rel_dt"], meta.get("scheme", "cells"),
-                           meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0))
+                           meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0),
+                           _boundary.Boundaries.from_dict(meta.get("boundaries", {})),
+                           int(meta["dim"]))
         except (KeyError, TypeError, ValueError) as exc:
             # InvalidParameterError is a ValueError: a setting no Simulation accepts
             raise CheckpointError(f"{path}: the checkpoint's run settings are invalid: "
@@ -610,6 +681,14 @@ class Simulation:
         if sim._kind != int(meta["kind"]):
             raise CheckpointError(f"{path}: the restitution model {meta['model']} does not "
                                   f"lower to the kind {meta['kind']} the file records")
+        dim = int(meta["dim"])
+        kind, params = sim.boundaries.lower(dim)
+        if not (np.array_equal(kind, data["wall_kind"])
+                and np.array_equal(params, data["wall_params"])):
+            raise CheckpointError(
+                f"{path}: the boundaries {meta.get('boundaries', {})} do not lower to the "
+                f"walls the file's arrays hold ({data['wall_kind'].tolist()}, "
+                f"{data['wall_params'].tolist()}) in {dim}D")
         sim._attach(_E.adopt(data))
         sim.checkpoint_extra = meta.get("extra", {})
         return sim

@@ -226,7 +226,7 @@ class State:
     def random(cls, n: int, dim: int = 2, *, packing_fraction: float | None = None,
                box=None, temperature: float = 1.0, diameters=1.0, masses=1.0, seed=None,
                velocity_distribution: str = "maxwell", method: str = "auto",
-               melt: float | None = None, allow_large: bool = False) -> "State":
+               melt: float | None = None, allow_large: bool = False, walls="") -> "State":
         """N non-overlapping particles at random positions with random velocities.
 
         Give exactly one of ``packing_fraction`` (the box is cubic/square) or ``box``.
@@ -242,6 +242,11 @@ class State:
         velocity is removed and the velocities scaled so that T = Σ m v²/(d N) equals
         ``temperature`` exactly. The same ``seed`` gives the same state.
 
+        ``walls`` names the axes that will have walls (e.g. ``"y"`` or ``"xz"``; see
+        :class:`edmd.Boundaries`): particles are then placed at least half the largest diameter
+        inside both ends of those axes (in a periodic box shorter by one diameter, melted
+        there, and shifted in), so that a Simulation with walls on them accepts the state.
+
         A system that needs more memory than the machine has available (about 160 B per
         particle in 2D by RSA, 440 B from a melted lattice; :mod:`edmd.engine.validate`) is
         refused at once; ``allow_large=True`` (or the environment variable EDMD_ALLOW_LARGE=1)
@@ -254,11 +259,11 @@ class State:
             raise InvalidStateError(f"dim must be 2 or 3, got {dim!r}")
         with _validate.allow_large(allow_large):
             return cls._random(n, dim, packing_fraction, box, temperature, diameters, masses,
-                               seed, velocity_distribution, method, melt)
+                               seed, velocity_distribution, method, melt, _wall_axes(walls, dim))
 
     @classmethod
     def _random(cls, n, dim, packing_fraction, box, temperature, diameters, masses, seed,
-                velocity_distribution, method, melt) -> "State":
+                velocity_distribution, method, melt, walled=()) -> "State":
         # before any array of n entries: the least any placement needs
         _require(n, dim, "rsa")
         if not (isinstance(temperature, (int, float)) and math.isfinite(temperature) and temperature > 0):
@@ -293,6 +298,17 @@ class State:
                 f"box {b.tolist()} is too small: every length must be at least 3 x the largest "
                 f"diameter ({3.0 * d.max()}); use more particles or a lower packing fraction"
             )
+        # With walls, place in the periodic box that leaves half a diameter free at both ends
+        # of each walled axis: its minimum-image distances are at most the walled box's ones.
+        inner = b.copy()
+        inner[list(walled)] -= d.max()
+        if walled and (np.any(inner < 3.0 * d.max())
+                       or vol_particles / np.prod(inner) > MAX_PACKING[dim] + 1e-12):
+            raise InvalidStateError(
+                f"box {b.tolist()} is too small for walls on axes {[AXES[k] for k in walled]}: "
+                f"the space a diameter away from the walls, {inner.tolist()}, must be at least 3 "
+                f"diameters wide and hold the particles at packing fraction <= "
+                f"{MAX_PACKING[dim]}; use a larger box")
         ss = np.random.SeedSequence(seed)
         pos_seq, vel_seq = ss.spawn(2)
         rng_pos = np.random.default_rng(pos_seq)
@@ -301,19 +317,19 @@ class State:
         if method == "lattice":
             _require(n, dim, method)
         if method == "rsa":
-            r = _place_rsa(d, b, rng_pos)
+            r = _place_rsa(d, inner, rng_pos)
             if r is None:
                 raise InvalidStateError(
                     f"random sequential addition could not place {n} particles at packing fraction "
                     f"{eta:.3f}; use method='lattice'"
                 )
         elif method == "lattice":
-            r = _place_lattice(d, b, rng_pos, dim)
+            r = _place_lattice(d, inner, rng_pos, dim)
         else:
             raise InvalidStateError(f"method must be 'auto', 'rsa' or 'lattice', got {method!r}")
         rng_vel = np.random.default_rng(vel_seq)
         v = _draw_velocities(rng_vel, n, dim, m, temperature, velocity_distribution)
-        state = cls(r, v, b, d, m, check_overlaps=True)
+        state = cls(r, v, inner, d, m, check_overlaps=True)
         if melt is None:
             melt = 10.0 if method == "lattice" else 0.0
         if melt > 0:
@@ -321,10 +337,29 @@ class State:
 
             sim = Simulation(state, restitution=1.0)
             sim.run(collisions=int(math.ceil(melt * n / 2)))
-            melted = sim.state
             # the melt randomises positions only; velocities are drawn afresh
-            state = cls(melted.positions, v, b, d, m, check_overlaps=False)
-        return state
+            r = sim.state.positions
+        if walled:
+            r = r + 0.5 * (b - inner)
+            return cls(r, v, b, d, m, check_overlaps=False)
+        return state if melt <= 0 else cls(r, v, b, d, m, check_overlaps=False)
+
+
+AXES = ("x", "y", "z")
+
+
+def _wall_axes(walls, dim) -> tuple[int, ...]:
+    """The axis indices of ``walls`` ("", "y", "xz", or a sequence of names or indices)."""
+    names = list(walls) if isinstance(walls, str) else list(walls or ())
+    axes = []
+    for a in names:
+        k = AXES.index(a) if a in AXES else a
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < dim:
+            raise InvalidStateError(
+                f"walls must name axes of a {dim}D box ({', '.join(AXES[:dim])}), got {walls!r}")
+        if k not in axes:
+            axes.append(int(k))
+    return tuple(sorted(axes))
 
 
 def _require(n, dim, method):

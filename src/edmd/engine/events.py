@@ -11,6 +11,8 @@ j >= 0                 collision with particle j (stale unless ``ncoll[j]`` stil
 −1 − w, 0 <= w < 2d    crossing of wall w of the particle's cell (w = 2k + 1 the upper
                        wall of axis k, 2k the lower one; :func:`cells.crossing_time`)
 REBUILD_CODE           rebuild of the particle's neighbour list (neighbour scheme)
+WALL_CODE − w          hit of wall w of the box (w = 2k lower, 2k + 1 upper wall of axis k;
+                       :mod:`edmd.engine.walls`)
 NO_EVENT               none (its time is infinite, so it is never popped)
 =====================  ==========================================================
 
@@ -30,21 +32,25 @@ from .collide import collide
 from .jit import kernel
 from .layout import T, V, X
 from .neighbours import rebuild
+from .walls import on_wall
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, CROSSINGS, DISSIPATED, DMIN, ENERGY, IDLE,
                     MASS, REBUILDS, SCALE, STALE, TRUE_NOW, VIRIAL)
 
 NO_EVENT = -1_000_000
 #: the particle has moved δ from its list's centre (neighbour scheme)
 REBUILD_CODE = -100
+#: wall w of the box is WALL_CODE − w
+WALL_CODE = -200
 
 # kinds, as :func:`kind_of` tells them apart
 COLLISION = 0
 CROSSING = 1
 NONE = 2
 REBUILD = 3
+WALL = 4
 
 # what a handler reports to the loop
-NOTHING = 0      # no collision (a stale event or a crossing)
+NOTHING = 0      # no collision (a stale event, a crossing, a rebuild or a wall hit)
 COLLIDED = 1     # a collision of i and the returned partner
 COLLAPSED = 2    # a collision that completed an inelastic-collapse burst: stop the run
 OVERFLOW = 3     # a neighbour list would overflow: nothing changed; grow the lists and restart
@@ -67,14 +73,22 @@ def crossing_code(wall):
 
 
 @kernel(inline="always")
+def wall_code(wall):
+    """The event code of a hit of box wall ``wall`` (NO_EVENT if ``wall`` < 0: never)."""
+    return NO_EVENT if wall < 0 else WALL_CODE - wall
+
+
+@kernel(inline="always")
 def kind_of(code):
-    """The kind of event a partner code stands for."""
+    """The kind of event a partner code stands for (the common kinds tested first)."""
     if code >= 0:
         return COLLISION
+    if code > REBUILD_CODE:
+        return CROSSING
     if code == REBUILD_CODE:
         return REBUILD
     if code > NO_EVENT:
-        return CROSSING
+        return WALL
     return NONE
 
 
@@ -176,6 +190,10 @@ def dispatch(i, te, par, grid, nb, ev, sc, model, lim):
     if kind == REBUILD:
         sc.ist[REBUILDS] += 1
         return -1, (NOTHING if rebuild(i, par, grid, nb) else OVERFLOW)
+    if kind == WALL:
+        if not on_wall(WALL_CODE - code, i, par, grid.box, grid.walls, sc):
+            sc.ist[STALE] += 1
+        return -1, NOTHING
     # CROSSING ("no event" only ever has an infinite time, which stops the loop before)
     on_crossing(i, code, par, grid, sc)
     return -1, NOTHING

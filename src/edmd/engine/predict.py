@@ -7,20 +7,22 @@ the codes are listed in :mod:`edmd.engine.events`).
 import numpy as np
 
 from .cells import crossing_time
-from .events import REBUILD_CODE, crossing_code, listed
+from .events import REBUILD_CODE, crossing_code, listed, wall_code
 from .geometry import collision_time
 from .jit import kernel
 from .layout import D, T, V, X
 from .neighbours import predict_listed
 from .prefetch import prefetch
 from .state import set_event
+from .walls import wall_time, walled
 
 INF = np.inf
 
 
 @kernel(inline="always")
 def _periodic(c, n, length):
-    """Cell coordinate c wrapped into [0, n) and the image shift that goes with it."""
+    """Cell coordinate c wrapped into [0, n) and the image shift that goes with it (``length``
+    is the axis's period: NaN across a wall, so that no pair through it ever meets)."""
     if c < 0:
         return c + n, -length
     if c >= n:
@@ -72,14 +74,14 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
     cellc = grid.cellc
     head = grid.head
     nxt = grid.nxt
-    box = grid.box
+    period = grid.period
     ncell = grid.ncell
     if ncell.shape[0] == 2:
         for oy in range(3):
-            cy, sy = _periodic(cellc[i, 1] + oy - 1, ncell[1], box[1])
+            cy, sy = _periodic(cellc[i, 1] + oy - 1, ncell[1], period[1])
             row = ncell[0] * cy
             for ox in range(3):
-                cx, sx = _periodic(cellc[i, 0] + ox - 1, ncell[0], box[0])
+                cx, sx = _periodic(cellc[i, 0] + ox - 1, ncell[0], period[0])
                 h = head[cx + row]
                 if scan:
                     best, partner = _scan_cell(h, i, t, P, nxt, xi - sx, yi - sy, 0.0, vxi, vyi,
@@ -88,12 +90,12 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
                     prefetch(P, h if h >= 0 else i)
     else:
         for oz in range(3):
-            cz, sz = _periodic(cellc[i, 2] + oz - 1, ncell[2], box[2])
+            cz, sz = _periodic(cellc[i, 2] + oz - 1, ncell[2], period[2])
             for oy in range(3):
-                cy, sy = _periodic(cellc[i, 1] + oy - 1, ncell[1], box[1])
+                cy, sy = _periodic(cellc[i, 1] + oy - 1, ncell[1], period[1])
                 row = ncell[0] * (cy + ncell[1] * cz)
                 for ox in range(3):
-                    cx, sx = _periodic(cellc[i, 0] + ox - 1, ncell[0], box[0])
+                    cx, sx = _periodic(cellc[i, 0] + ox - 1, ncell[0], period[0])
                     h = head[cx + row]
                     if scan:
                         best, partner = _scan_cell(h, i, t, P, nxt, xi - sx, yi - sy, zi - sz,
@@ -105,7 +107,8 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
 
 @kernel(inline="always", error_model="numpy")
 def predict(i, t, particles, grid, events):
-    """The time of the earliest event of particle i after time t; its partner code and the
+    """The time of the earliest event of particle i after time t (a collision, a cell crossing
+    or a hit of a box wall); its partner code and the
     partner's collision counter go to ``events.partner[i]``, ``events.stamp[i]`` (the time
     itself lives only in the event calendar).
 
@@ -132,6 +135,12 @@ def predict(i, t, particles, grid, events):
     _visit_cells(False, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, 0.0, 0)
     best, wall = crossing_time(P, grid.cellc, i, grid.cellw, grid.skin)
     partner = crossing_code(wall)
+    if walled(grid.walls):
+        # a wall is always met before the crossing of the edge cell's outer face behind it
+        tw, w = wall_time(P, i, grid.box, grid.walls)
+        if tw < best:
+            best = tw
+            partner = wall_code(w)
     best, partner = _visit_cells(True, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best,
                                  partner)
     set_event(i, partner, particles, events)

@@ -70,6 +70,21 @@ class Grid(NamedTuple):
     nxt: np.ndarray     # (N,) next particle in the cell (-1: last)
     prv: np.ndarray     # (N,) previous particle in the cell (-1: first)
     skin: float         # crossing skin (derived from cellw and the diameters, not stored)
+    period: np.ndarray  # (d,) the image shift across each axis: box[k], NaN on walled axes
+                        # (derived, not stored): a pair "across" a wall then never meets
+    walls: "Walls"      # the box's walls (no rows: a periodic box)
+
+
+class Walls(NamedTuple):
+    """The hard walls of the box (:mod:`edmd.engine.walls`): per wall w = 2k (lower) and
+    2k + 1 (upper) of axis k; in a fully periodic box the arrays have no rows."""
+
+    kind: np.ndarray     # (2d,) int64 wall kind (0 on periodic axes)
+    params: np.ndarray   # (2d, 2) float64 the wall's parameters (edmd.boundary)
+    impulse: np.ndarray  # (2d,) float64 normal momentum taken up (true units)
+    work: np.ndarray     # (2d,) float64 kinetic energy put in (true units; < 0: taken out)
+    hits: np.ndarray     # (2d,) int64 particles that hit the wall
+    rng: np.ndarray      # (1,) uint64 SplitMix64 state of the random draws (thermal walls)
 
 
 class Neighbours(NamedTuple):
@@ -155,6 +170,12 @@ FIELDS = (
     Field("head", Grid, INDEX, ("cells",), fill=-1),
     Field("nxt", Grid, INDEX, ("n",), fill=-1),
     Field("prv", Grid, INDEX, ("n",), fill=-1),
+    Field("wall_kind", Walls, np.int64, ("walls",)),
+    Field("wall_params", Walls, np.float64, ("walls", 2)),
+    Field("wall_impulse", Walls, np.float64, ("walls",)),
+    Field("wall_work", Walls, np.float64, ("walls",)),
+    Field("wall_hits", Walls, np.int64, ("walls",)),
+    Field("rng", Walls, np.uint64, (1,)),
     Field("centre", Neighbours, np.float64, ("listed", 3)),
     Field("nbr", Neighbours, INDEX, ("listed", "capacity")),
     Field("count", Neighbours, INDEX, ("listed",)),
@@ -172,10 +193,12 @@ FIELDS = (
 NAMES = tuple(f.name for f in FIELDS)
 
 
-def sizes(n: int, dim: int, cells: int, capacity: int = 0) -> dict:
-    """The size names the table's shapes use (``capacity`` 0: the cell scheme, no lists)."""
+def sizes(n: int, dim: int, cells: int, capacity: int = 0, walled: bool = False) -> dict:
+    """The size names the table's shapes use (``capacity`` 0: the cell scheme, no lists;
+    ``walled`` False: a periodic box, no wall rows)."""
     return {"n": n, "dim": dim, "cells": cells, "slots": n + QOFF, "buckets": buckets_for(n),
-            "listed": n if capacity > 0 else 0, "capacity": capacity}
+            "listed": n if capacity > 0 else 0, "capacity": capacity,
+            "walls": 2 * dim if walled else 0}
 
 
 def shape_of(field: Field, size: dict) -> tuple:
@@ -183,9 +206,9 @@ def shape_of(field: Field, size: dict) -> tuple:
 
 
 def allocate(n: int, dim: int, cells: int, group: type | None = None,
-             capacity: int = 0) -> dict:
+             capacity: int = 0, walled: bool = False) -> dict:
     """Every engine array (or those of one group), at its start value, by name."""
-    size = sizes(n, dim, cells, capacity)
+    size = sizes(n, dim, cells, capacity, walled)
     out = {}
     for f in FIELDS:
         if group is not None and f.group is not group:
@@ -217,7 +240,8 @@ def adopt(arrays: dict) -> dict:
 def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     """None if ``arrays`` holds every field at its shape and dtype, else what is wrong. The
     sizes the file does not state are read off the arrays that define them: the cells from
-    ``ncell``, the lists' capacity from ``nbr`` (0, no rows: the cell scheme)."""
+    ``ncell``, the lists' capacity from ``nbr`` (0, no rows: the cell scheme), whether the box
+    has walls from ``wall_kind`` (no rows: periodic)."""
     missing = [f.name for f in FIELDS if f.name not in arrays]
     if missing:
         return f"lacks arrays {missing}: not a complete checkpoint"
@@ -225,7 +249,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     cells = int(np.prod(ncell)) if ncell.shape == (dim,) else -1
     nbr = arrays["nbr"]
     capacity = nbr.shape[1] if nbr.ndim == 2 and nbr.shape[0] > 0 else 0
-    size = sizes(n, dim, cells, capacity)
+    walled = arrays["wall_kind"].ndim == 1 and arrays["wall_kind"].shape[0] > 0
+    size = sizes(n, dim, cells, capacity, walled)
     for f in FIELDS:
         shape, a = shape_of(f, size), arrays[f.name]
         if a.shape != shape or a.dtype != f.dtype:
@@ -234,14 +259,24 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     return None
 
 
+def period_of(box: np.ndarray, wall_kind: np.ndarray) -> np.ndarray:
+    """The image shift per axis (:attr:`Grid.period`): the box length, NaN on walled axes."""
+    period = np.array(box, np.float64)
+    if wall_kind.shape[0]:
+        period[wall_kind[0::2] != 0] = np.nan
+    return period
+
+
 def groups(arrays: dict, skin: float, kind: int, delta: float):
     """The named groups (Particles, Grid, Neighbours, Events, Calendar, Scalars, Model) over
-    ``arrays``."""
+    ``arrays``; the Walls are a member of the Grid."""
     def members(group):
         return [arrays[f.name] for f in FIELDS if f.group is group]
 
     nb = Neighbours(*members(Neighbours), delta)
-    return (Particles(*members(Particles)), Grid(*members(Grid), skin), nb,
+    walls = Walls(*members(Walls))
+    grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]), walls)
+    return (Particles(*members(Particles)), grid, nb,
             Events(*members(Events)), Calendar(*members(Calendar)),
             Scalars(*members(Scalars)), Model(kind, *members(Model)))
 

@@ -30,6 +30,10 @@ The invariants, by group (see the modules named):
   ``hpos[:, 0]`` names (``qhead`` and ``hpos[:, 1:]``, previous links the inverse of the next
   ones), no bucket below the cursor; no event time NaN or before now.
 * Model: finite parameters.
+* Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
+  parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
+  particle's centre at least its radius inside a wall; the collision counts then sum to twice
+  the collisions plus the wall hits (a hit renews the particle's stamp).
 
 A tolerance of round-off size applies where the engine itself rounds (clocks against now, a
 position against its cell's skin, ncell × cellw against the box).
@@ -46,7 +50,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
-from .events import NO_EVENT, REBUILD_CODE
+from .events import NO_EVENT, REBUILD_CODE, WALL_CODE
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
                     T_NOW, TRUE_NOW, shape_of, sizes)
@@ -197,15 +201,18 @@ def _particles(a, n, dim):
         return (f"cell widths {cellw.tolist()} are narrower than the largest diameter "
                 f"{dmax}: contacts would be missed")
     ncoll, collisions = a["ncoll"], int(a["ist"][COLLISIONS])
-    if ncoll.min() < 0 or ncoll.max() > collisions:
-        i = _at((ncoll < 0) | (ncoll > collisions))
-        return (f"array 'ncoll'[{i}] = {ncoll[i]} is outside [0, {collisions}] (the collisions "
-                "in 'ist')")
-    # the float sum catches an int64 sum that wrapped around
-    if (int(ncoll.sum()) != 2 * collisions
-            or abs(ncoll.sum(dtype=np.float64) - 2.0 * collisions) > 1e-6 * (1 + collisions)):
+    most = collisions + int(a["wall_hits"].sum())
+    if ncoll.min() < 0 or ncoll.max() > most:
+        i = _at((ncoll < 0) | (ncoll > most))
+        return (f"array 'ncoll'[{i}] = {ncoll[i]} is outside [0, {most}] (the collisions and "
+                "wall hits in 'ist' and 'wall_hits')")
+    # the float sum catches an int64 sum that wrapped around; a wall hit counts too
+    hits = int(a["wall_hits"].sum())
+    expected = 2 * collisions + hits
+    if (int(ncoll.sum()) != expected
+            or abs(ncoll.sum(dtype=np.float64) - float(expected)) > 1e-6 * (1 + expected)):
         return (f"the particles' collision counts ('ncoll') sum to {ncoll.sum()}, not twice the "
-                f"{collisions} collisions in 'ist'")
+                f"{collisions} collisions in 'ist' plus the {hits} wall hits")
     tlast = a["tlast"]
     wrong = ~((tlast <= fs[TRUE_NOW]) & ((tlast >= 0) | (tlast == -np.inf)))
     if wrong.any():
@@ -316,7 +323,11 @@ def _events(a, n, dim):
         what = f"a list rebuild ({REBUILD_CODE})"
     else:
         ok = ((evp >= 0) & (evp < n)) | ((evp < 0) & (evp >= -2 * dim)) | (evp == NO_EVENT)
-        what = f"a wall code (-1..{-2 * dim})"
+        what = f"a cell wall code (-1..{-2 * dim})"
+        walls = np.flatnonzero(a["wall_kind"] != 0)
+        if walls.size:
+            ok |= np.isin(evp, WALL_CODE - walls)
+            what += f", a box wall code {(WALL_CODE - walls).tolist()}"
     if not ok.all():
         i = _at(~ok)
         return (f"array 'evp'[{i}] = {evp[i]} is neither a particle (0..{n - 1}), {what} "
@@ -432,6 +443,39 @@ def _model(a, n, dim):
     return None
 
 
+def _walls(a, n, dim):
+    kind, params = a["wall_kind"], a["wall_params"]
+    if kind.shape[0] == 0:
+        return None
+    p = (_range("wall_kind", kind, 0, 4) or _finite("wall_params", params)
+         or _finite("wall_impulse", a["wall_impulse"]) or _finite("wall_work", a["wall_work"]))
+    if p:
+        return p
+    if np.any((kind[0::2] == 0) != (kind[1::2] == 0)) or not np.any(kind):
+        return (f"array 'wall_kind' = {kind.tolist()}: an axis has walls at both ends or at "
+                "neither, and a box with wall arrays has at least one walled axis")
+    for w in np.flatnonzero(kind):
+        first, second = params[w]
+        good = {1: 0 <= first <= 1, 2: first > 0, 3: 0 <= first <= 1 and second > 0}[int(kind[w])]
+        if not good:
+            return (f"array 'wall_params'[{w}] = {params[w].tolist()} is not valid for a wall of "
+                    f"kind {kind[w]} (edmd.boundary)")
+    if np.any(a["wall_impulse"] < 0) or np.any(a["wall_hits"] < 0):
+        return "arrays 'wall_impulse' and 'wall_hits' must be >= 0"
+    P, box = a["P"], a["box"]
+    dt = a["fs"][T_NOW] - P[:, T]
+    for k in np.flatnonzero(kind[0::2]):
+        x = P[:, X + k] + P[:, V + k] * dt
+        r = 0.5 * P[:, D]
+        slack = _ROUND * (1.0 + box[k])
+        out = (x < r - slack) | (x > box[k] - r + slack)
+        if out.any():
+            i = _at(out)
+            return (f"particle {i} reaches through a wall of axis {k}: its centre is at {x[i]}, "
+                    f"closer than its radius {r[i]} to 0 or {box[k]}")
+    return None
+
+
 def check_state(arrays: dict, n: int, dim: int) -> str | None:
     """None if the engine arrays ``arrays`` (of :data:`~edmd.engine.state.FIELDS`, at the shapes
     and dtypes :func:`~edmd.engine.state.check_arrays` checked) form a state the kernels can run,
@@ -440,7 +484,8 @@ def check_state(arrays: dict, n: int, dim: int) -> str | None:
         return f"dim = {dim}: the engine simulates 2 or 3 dimensions" + _FIX
     if not 1 <= n < np.iinfo(INDEX).max:
         return f"n = {n}: the engine holds 1 to {np.iinfo(INDEX).max - 1} particles" + _FIX
-    for part in (_scalars, _grid, _particles, _neighbours, _cells, _events, _calendar, _model):
+    for part in (_scalars, _grid, _particles, _neighbours, _cells, _events, _calendar, _model,
+                 _walls):
         problem = part(arrays, n, dim)
         if problem:
             return problem + _FIX

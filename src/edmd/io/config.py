@@ -1,7 +1,8 @@
-"""Run configurations: a TOML file with four tables, validated by pydantic models.
+"""Run configurations: a TOML file with five tables, validated by pydantic models.
 
-A run config names the system (``[system]``), the collision model (``[model]``), how long to run
-(``[run]``) and what to record and how often (``[record]``). Every key has a default and a
+A run config names the system (``[system]``), the collision model (``[model]``), the box's
+boundaries (``[boundary]``: periodic or walls, per axis), how long to run (``[run]``) and what
+to record and how often (``[record]``). Every key has a default and a
 description (the ``description`` of its pydantic ``Field``); :func:`example_config` prints them
 all as a commented TOML file that parses to the defaults.
 
@@ -42,7 +43,8 @@ from ..errors import EdmdError
 from ..state import MAX_PACKING
 
 __all__ = [
-    "ConfigError", "ConfigProblem", "Config", "SystemConfig", "ModelConfig", "RunConfig",
+    "ConfigError", "ConfigProblem", "Config", "SystemConfig", "ModelConfig", "BoundaryConfig",
+    "RunConfig",
     "RecordConfig", "load_config", "parse_config", "example_config", "resolve", "dumps_toml",
     "apply_overrides", "DEFAULT_PACKING_FRACTION", "DEFAULT_COLLISIONS_PER_PARTICLE",
     "read_resolved", "MAX_CONFIG_BYTES", "MAX_REPORTED_PROBLEMS", "MAX_PARTICLES", "MAX_SEED", "MAX_COLLISIONS",
@@ -339,6 +341,114 @@ class ModelConfig(BaseModel):
         return r.Viscoelastic.from_restitution(x.eps_at, x.speed)
 
 
+class PlainWall(BaseModel):
+    """A hard wall with normal restitution (1: elastic)."""
+
+    model_config = _STRICT
+    kind: Literal["wall"]
+    restitution: float = Field(1.0, ge=0, le=1, description="normal restitution ε_w in [0, 1]")
+
+
+class ThermalWallTable(BaseModel):
+    """A thermal wall: particles leave it with velocities drawn at its temperature."""
+
+    model_config = _STRICT
+    kind: Literal["thermal"]
+    temperature: float = Field(gt=0, allow_inf_nan=False, description="wall temperature T_w")
+
+
+class SawtoothWallTable(BaseModel):
+    """A wall met while it moves into the box at a fixed speed (sawtooth driving)."""
+
+    model_config = _STRICT
+    kind: Literal["sawtooth"]
+    speed: float = Field(gt=0, allow_inf_nan=False, description="the wall's speed V")
+    restitution: float = Field(1.0, ge=0, le=1, description="normal restitution ε_w in [0, 1]")
+
+
+OneWall = Annotated[
+    Union[
+        Annotated[Literal["wall"], Tag("[string]")],
+        Annotated[PlainWall, Tag("[wall]")],
+        Annotated[ThermalWallTable, Tag("[thermal]")],
+        Annotated[SawtoothWallTable, Tag("[sawtooth]")],
+    ],
+    Discriminator(_tag_by("kind")),
+]
+
+
+class WallPair(BaseModel):
+    """Different walls at the two ends of an axis."""
+
+    model_config = _STRICT
+    lower: OneWall = Field(description='the wall at coordinate 0 ("wall": elastic, or a table)')
+    upper: OneWall = Field(description='the wall at coordinate L ("wall": elastic, or a table)')
+
+
+def _axis_tag(v):
+    if isinstance(v, str):
+        return "[string]"
+    if isinstance(v, dict) and ("lower" in v or "upper" in v):
+        return "[pair]"
+    if isinstance(v, WallPair):
+        return "[pair]"
+    return _tag_by("kind")(v)
+
+
+AxisBoundary = Annotated[
+    Union[
+        Annotated[Literal["periodic", "wall"], Tag("[string]")],
+        Annotated[PlainWall, Tag("[wall]")],
+        Annotated[ThermalWallTable, Tag("[thermal]")],
+        Annotated[SawtoothWallTable, Tag("[sawtooth]")],
+        Annotated[WallPair, Tag("[pair]")],
+    ],
+    Discriminator(_axis_tag),
+]
+
+_AXIS_HELP = ('"periodic", "wall" (elastic walls at both ends), a wall table for both ends '
+              '({ kind = "wall", restitution }, { kind = "thermal", temperature } or '
+              '{ kind = "sawtooth", speed, restitution }) or { lower = {...}, upper = {...} }')
+
+
+class BoundaryConfig(BaseModel):
+    """[boundary]: periodic axes and walls (edmd.Boundaries)."""
+
+    model_config = _STRICT
+    x: AxisBoundary = Field("periodic", description=f"the x axis: {_AXIS_HELP}",
+                            json_schema_extra={"example_value": "wall"})
+    y: AxisBoundary = Field("periodic", description="the y axis (as x)",
+                            json_schema_extra={"example_value": {"kind": "wall",
+                                                                 "restitution": 0.9}})
+    z: AxisBoundary = Field("periodic", description="the z axis in 3D (as x)",
+                            json_schema_extra={"example_value": {
+                                "lower": {"kind": "thermal", "temperature": 2.0},
+                                "upper": {"kind": "wall", "restitution": 1.0}}})
+    seed: int = Field(0, ge=0, le=2**63 - 1,
+                      description="seed of the random draws of thermal walls (part of every "
+                                  "checkpoint: a resumed run draws the same numbers)")
+
+    def boundaries(self):
+        """The :class:`edmd.Boundaries` this table describes."""
+        from .. import boundary as b
+
+        def one(t):
+            return b.Wall() if t == "wall" else b.wall_from_dict(t.model_dump())
+
+        def axis(v):
+            if isinstance(v, str):
+                return None if v == "periodic" else b.Wall()
+            if isinstance(v, WallPair):
+                return one(v.lower), one(v.upper)
+            return one(v)
+
+        return b.Boundaries(axis(self.x), axis(self.y), axis(self.z))
+
+    def walled_axes(self) -> str:
+        """The names of the axes with walls, e.g. "y"."""
+        return "".join(a for a in "xyz" if getattr(self, a) != "periodic")
+
+
 class RunConfig(BaseModel):
     """[run]: how long to run."""
 
@@ -413,12 +523,17 @@ class Config(BaseModel):
     model_config = _STRICT
     system: SystemConfig = Field(default_factory=SystemConfig, description="the particles and the box")
     model: ModelConfig = Field(default_factory=ModelConfig, description="what a collision does")
+    boundary: BoundaryConfig = Field(default_factory=BoundaryConfig,
+                                     description="periodic axes and walls")
     run: RunConfig = Field(default_factory=RunConfig, description="how long to run")
     record: RecordConfig = Field(default_factory=RecordConfig,
                                  description="what to write and how often")
 
     @model_validator(mode="after")
     def _countable(self):
+        if self.system.dim == 2 and self.boundary.z != "periodic":
+            raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
+                                          "(or set system.dim = 3)")
         c = self.run.collisions_per_particle
         if c is not None and c * self.system.n / 2 > MAX_COLLISIONS:
             raise _conflict("run.collisions_per_particle",
@@ -430,11 +545,16 @@ class Config(BaseModel):
 _TAGGED = {
     "[uniform]": UniformDiameters, "[bidisperse]": BidisperseDiameters,
     "[constant]": ConstantModel, "[tc]": TCModel, "[viscoelastic]": ViscoelasticModel,
+    "[wall]": PlainWall, "[thermal]": ThermalWallTable, "[sawtooth]": SawtoothWallTable,
+    "[pair]": WallPair,
 }
 _UNION_TAGS = {
     ("system", "diameters"): ("distribution", ["uniform", "bidisperse"]),
     ("system", "masses"): ("distribution", []),
     ("model", "restitution"): ("model", ["constant", "tc", "viscoelastic"]),
+    **{("boundary", a): ("kind", ["wall", "thermal", "sawtooth"]) for a in "xyz"},
+    **{("boundary", a, end): ("kind", ["wall", "thermal", "sawtooth"])
+       for a in "xyz" for end in ("lower", "upper")},
 }
 
 
@@ -546,6 +666,9 @@ def _message(err: dict, path: tuple, suggest: bool = True) -> tuple[tuple, str]:
             return key + (field,), msg
         if tuple(path) == ("system", "masses") and isinstance(inp, str):
             return key, f'expected a positive number or "volume", got {_show(inp)}'
+        if tuple(path[:1]) == ("boundary",):
+            return key, ('expected "wall" or a wall table { kind = "wall", "thermal" or '
+                         f'"sawtooth", ... }}, got {_show(inp)} ({_toml_type(inp)})')
         return key, f"expected a number or a table, got {_show(inp)} ({_toml_type(inp)})"
     if typ in _TYPE_WORDS:
         want = _TYPE_WORDS[typ]
