@@ -390,7 +390,7 @@ def test_engine_kernels_compile_without_reference_counting():
     from edmd.engine.state import Events
 
     args = (np.int64(3), 0.0, sim._par, sim._grid,
-            Events(sim._ev.partner.copy(), sim._ev.stamp.copy()))
+            Events(sim._ev.partner.copy(), sim._ev.stamp.copy(), sim._ev.kick_at))
     counts = {}
     for name, opts in (("njit", {}), ("kernel", {"_nrt": False})):
         f = njit(cache=False, error_model="numpy", **opts)(pr.predict.py_func)

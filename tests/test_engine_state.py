@@ -15,18 +15,22 @@ def test_groups_cover_the_table_in_order():
     # each group's members are the table's rows of that group, in the same order (groups()
     # relies on it), and every array of a Simulation is in the table
     members = {g: [f.name for f in E.FIELDS if f.group is g] for g in
-               (E.Particles, E.Grid, E.Events, E.Calendar, E.Scalars, E.Model, E.Walls)}
+               (E.Particles, E.Grid, E.Events, E.Calendar, E.Scalars, E.Model, E.Walls,
+                E.Drive)}
     assert len(members[E.Particles]) == len(E.Particles._fields)
     assert members[E.Particles] == list(E.Particles._fields)
     # + the derived skin and period, and the walls
     assert members[E.Grid] == list(E.Grid._fields)[:-3]
-    assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields[:-1]] + ["rng"]
-    assert len(members[E.Events]) == len(E.Events._fields) == 2
+    assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields]
+    assert members[E.Drive] == ["kick_params", "kick_work", "kicks", "engine_of", "rng"]
+    assert len(E.Drive._fields) == 5
+    assert len(members[E.Events]) == len(E.Events._fields) == 3
     assert members[E.Calendar] == list(E.Calendar._fields)
-    assert members[E.Model] == ["params"] and E.Model._fields == ("kind", "params")
+    assert members[E.Model] == ["params"] and E.Model._fields == ("kind", "params", "drive")
     sim = edmd.Simulation(small_state(2, n=50))
     assert set(sim._a) == set(E.NAMES)
-    for group in (sim._par, sim._grid, sim._ev, sim._cal, sim._sc, sim._grid.walls):
+    for group in (sim._par, sim._grid, sim._ev, sim._cal, sim._sc, sim._grid.walls,
+                  sim._model.drive):
         for member in group:
             if isinstance(member, np.ndarray) and member is not sim._grid.period:
                 assert any(member is sim._a[k] for k in E.NAMES)  # views of the same arrays

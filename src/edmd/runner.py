@@ -872,6 +872,8 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "number_density": state.number_density, "temperature": state.temperature,
             "restitution_model": cfg.model.restitution_model().to_dict(),
             "boundaries": cfg.boundary.boundaries().to_dict(),
+            "driving": (None if cfg.model.driving is None
+                        else cfg.model.driving_model().to_dict()),
             "target_collisions": target_c, "target_time": target_t,
             "thermo_every_collisions": _per_particle_to_collisions(cfg.record.thermo_every, n),
             "snapshot_every_collisions": (_per_particle_to_collisions(cfg.record.snapshot_every, n)
@@ -886,7 +888,8 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
 
         rescale = resolved["derived"]["rescale_every_collisions"]
         sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale,
-                         boundaries=cfg.boundary.boundaries(), seed=cfg.boundary.seed)
+                         boundaries=cfg.boundary.boundaries(),
+                         driving=cfg.model.driving_model(), seed=cfg.boundary.seed)
         rec = _Recorders(out_dir, cfg, n)
         if rec.snapshots is None:
             rec.write_frame(sim)  # the first frame; the last is written at the end

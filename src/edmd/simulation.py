@@ -20,8 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import boundary as _boundary
+from . import driving as _driving
 from . import restitution as _restitution
 from .engine import layout as _L
+from .engine import drive as _drive
 from .engine import loop as _loop
 from .engine import state as _E
 from .engine.cells import cell_skin, cell_width, grid_shape
@@ -34,16 +36,16 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 6: the arrays of version 5 and the box's walls (``Walls``), the boundaries in the
-#: metadata
-CHECKPOINT_VERSION = 6
+#: version 7: the arrays of version 6 and the driving (``Drive``, the kick clocks), the driving
+#: in the metadata; version 6 added the walls and the random stream
+CHECKPOINT_VERSION = 7
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
-#: walls)
-CHECKPOINT_READS = (2, 3, 4, 5, 6)
+#: walls, version 6 no driving)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -117,6 +119,16 @@ def _from_v5(data) -> None:
     wall rows) and a random stream that was never used."""
     if "wall_kind" not in data:
         data.update(_E.allocate(0, 0, 0, _E.Walls))
+        data["rng"] = np.zeros(1, np.uint64)
+
+
+def _from_v6(data) -> None:
+    """Turn a version-6 (or converted older) checkpoint into version 7: no driving (the random
+    stream stays)."""
+    if "kick_at" not in data:
+        drive = _E.allocate(0, 0, 0, _E.Drive)
+        drive.pop("rng")
+        data.update(drive, kick_at=np.zeros(0))
 
 
 #: schemes of event detection (``Simulation(scheme=...)``)
@@ -204,8 +216,10 @@ class Simulation:
         ``{"y": edmd.Wall()}``; default: periodic on every axis). Every particle must lie at
         least its radius inside a wall (``State.random(..., walls="y")`` places them so).
         Walls need the cell scheme.
+    driving : energy input that makes a granular gas reach a steady state: an
+        :class:`edmd.WhiteNoise` (random kicks; the cell scheme, no ``rescale_every``), or None.
     seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
-        walls): the same state, settings and seed give the same run; give independent replicas
+        walls, kicks): the same state, settings and seed give the same run; give independent replicas
         different seeds. The stream's state is part of every checkpoint: a resumed run draws
         what an uninterrupted one would.
     """
@@ -214,7 +228,8 @@ class Simulation:
                  rescale_temperature: float | None = None, rebase_every: int | None = None,
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
                  scheme: str = "auto", shell: float | None = None,
-                 resort_every: int | None = None, boundaries=None, seed: int = 0):
+                 resort_every: int | None = None, boundaries=None, driving=None,
+                 seed: int = 0):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
@@ -222,7 +237,8 @@ class Simulation:
             rescale_temperature = state.temperature
         self._configure(_restitution.as_model(restitution), n, rescale_every,
                         rescale_temperature, rebase_every, collapse_collisions, collapse_rel_dt,
-                        scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim)
+                        scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim,
+                        driving)
         walled = bool(self.boundaries.axes(dim))
         if walled:
             hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
@@ -261,7 +277,8 @@ class Simulation:
             raise InvalidParameterError(
                 f"{n} particles in {ncells} cells: the engine indexes particles and cells with "
                 "32-bit integers (below 2**31); use fewer particles or a smaller box")
-        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled)
+        driven = self.driving is not None
+        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled, driven=driven)
         # Engine particle k is the user's particle order[k]: particles are stored in a
         # space-filling (Morton) order of their cells, so that neighbours in space are
         # neighbours in memory. Every read-out maps back to the user's order.
@@ -278,30 +295,41 @@ class Simulation:
         a["params"][:] = self.model.lower()[1]
         a["wall_kind"][:], a["wall_params"][:] = self.boundaries.lower(dim)
         a["rng"][:] = np.random.SeedSequence(_nonneg_int(seed, "seed")).generate_state(1, np.uint64)
+        if driven:
+            a["kick_params"][:] = self.driving.lower()
+            a["engine_of"][order] = np.arange(n)
         fs = a["fs"]
         fs[_E.SCALE] = 1.0
         fs[_E.ENERGY] = state.kinetic_energy
         fs[_E.MASS] = state.masses.sum()
         fs[_E.DMIN] = state.diameters.min()
         self._attach(a)
+        if driven:
+            _drive.start_kicks(0.0, self._ev, self._model.drive, 1.0)
         if not _loop.initialize(self._par, self._grid, self._nb, self._ev, self._cal):
             self._grow_lists()
 
     def _configure(self, model, n, rescale_every, rescale_temperature, rebase_every,
                    collapse_collisions, collapse_rel_dt, scheme, shell,
-                   resort_every, boundaries, dim) -> None:
+                   resort_every, boundaries, dim, driving=None) -> None:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
+        if driving is not None and not isinstance(driving, _driving.WhiteNoise):
+            raise InvalidParameterError(
+                f"driving must be None or an edmd.WhiteNoise, got {driving!r}")
+        self.driving = driving
         if scheme not in SCHEMES:
             raise InvalidParameterError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
         boundaries.check_dim(dim)
         self.boundaries = boundaries
-        if boundaries.axes(dim):
+        if boundaries.axes(dim) or driving is not None:
             if scheme == "neighbours":
                 raise InvalidParameterError(
-                    "walls work with the cell scheme only (the neighbour lists would pair "
-                    "particles across a wall): use scheme='cells' or 'auto'")
+                    "walls and driving work with the cell scheme only: use scheme='cells' or "
+                    "'auto'")
             scheme = "cells"
+        if driving is not None and n < 2:
+            raise InvalidParameterError("random kicks need at least 2 particles (they kick pairs)")
         self.scheme = scheme
         if shell is None:
             shell = DEFAULT_SHELL
@@ -311,6 +339,10 @@ class Simulation:
                 f"shell must be a number in (0, 10] (diameters), got {shell!r}")
         self.shell = float(shell)
         self.rescale_every = 0 if rescale_every is None else _nonneg_int(rescale_every, "rescale_every")
+        if self.rescale_every and driving is not None:
+            raise InvalidParameterError(
+                "rescale_every is for cooling runs; a driven gas reaches its own steady state "
+                "(drop rescale_every or the driving)")
         if self.rescale_every and not (math.isfinite(rescale_temperature)
                                        and rescale_temperature > 0):
             raise InvalidParameterError(
@@ -347,7 +379,7 @@ class Simulation:
         becomes the time origin; the true time is that of the event that overflowed)."""
         a, fs = self._a, self._a["fs"]
         fs[_E.TRUE_NOW] = fs[_E.BASE] + fs[_E.SCALE] * fs[_E.T_NOW]
-        _loop.rebase(fs[_E.T_NOW], self._par, self.dim, self._cal, self._sc)
+        _loop.rebase(fs[_E.T_NOW], self._par, self.dim, self._cal, self._sc, self._ev)
         _loop.wrap_records(self._par, a["box"])
         capacity = a["nbr"].shape[1]
         while True:
@@ -543,6 +575,16 @@ class Simulation:
         return self._per_wall("wall_hits", np.int64)
 
     @property
+    def kick_work(self) -> float:
+        """Kinetic energy the random kicks have put in since the start (true units)."""
+        return float(self._a["kick_work"][0])
+
+    @property
+    def kicks(self) -> int:
+        """Random kicks (pairs of particles kicked) since the start."""
+        return int(self._a["kicks"][0])
+
+    @property
     def velocity_scale(self) -> float:
         """S: engine velocities are S × true velocities (1 unless rescaling is on)."""
         return float(self._a["fs"][_E.SCALE])
@@ -596,6 +638,7 @@ class Simulation:
             "scalars": {"fs": list(_E.REALS), "ist": list(_E.COUNTS)},
             "scheme": self.scheme, "shell": self.shell, "resort_every": self.resort_every,
             "boundaries": self.boundaries.to_dict(),
+            "driving": None if self.driving is None else self.driving.to_dict(),
         }
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -647,6 +690,8 @@ class Simulation:
             _from_v4(data)
         if meta["version"] in (2, 3, 4, 5):
             _from_v5(data)
+        if meta["version"] in (2, 3, 4, 5, 6):
+            _from_v6(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):
@@ -673,7 +718,7 @@ class Simulation:
                            meta["collapse_rel_dt"], meta.get("scheme", "cells"),
                            meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0),
                            _boundary.Boundaries.from_dict(meta.get("boundaries", {})),
-                           int(meta["dim"]))
+                           int(meta["dim"]), _driving.driving_from_dict(meta.get("driving")))
         except (KeyError, TypeError, ValueError) as exc:
             # InvalidParameterError is a ValueError: a setting no Simulation accepts
             raise CheckpointError(f"{path}: the checkpoint's run settings are invalid: "
@@ -689,6 +734,13 @@ class Simulation:
                 f"{path}: the boundaries {meta.get('boundaries', {})} do not lower to the "
                 f"walls the file's arrays hold ({data['wall_kind'].tolist()}, "
                 f"{data['wall_params'].tolist()}) in {dim}D")
+        lowered = np.zeros(2) if sim.driving is None else sim.driving.lower()
+        if (not np.array_equal(lowered, data["kick_params"])
+                or (sim.driving is None) != (data["kick_at"].shape[0] == 0)):
+            raise CheckpointError(
+                f"{path}: the driving {meta.get('driving')} does not match the kick arrays "
+                f"(parameters {data['kick_params'].tolist()}, "
+                f"{data['kick_at'].shape[0]} kick clocks)")
         sim._attach(_E.adopt(data))
         sim.checkpoint_extra = meta.get("extra", {})
         return sim

@@ -390,6 +390,27 @@ def haff_t0(eps, eta, T0=1.0, mass=1.0, diameter=1.0, *, dim, a2=0.0):
         return _out(np.where(rate > 0.0, 1.0 / np.where(rate > 0.0, rate, 1.0), np.inf))
 
 
+def white_noise_temperature(strength, eps, eta, mass=1.0, diameter=1.0, *, dim, a2=0.0):
+    """Steady temperature of a gas heated by white noise of strength ξ0² (:class:`edmd.WhiteNoise`).
+
+    The heating m ξ0² balances the collisional cooling ζ T, ζ = ((1 − ε²)/d) ω_E(T)
+    (1 + 3a2/16) (the Haff cooling rate, VALIDATION.md §3) with ω_E ∝ √T
+    (:func:`enskog_collision_frequency`): T = [d m ξ0² / ((1 − ε²) ω_E(1) (1 + 3a2/16))]^(2/3)
+    (van Noije & Ernst, Granular Matter 1, 57 (1998)). Units: m σ²/τ² for ξ0² in σ²/τ³;
+    ``inf`` for ε = 1 (nothing cools the gas).  ``dim`` is keyword-only.
+    """
+    d = _dim(dim)
+    e = _eps(eps)
+    xi = _positive(strength, "noise strength")
+    m = _positive(mass, "mass")
+    b2 = _arr(a2, "Sonine coefficient a2")
+    w1 = np.asarray(enskog_collision_frequency(eta, 1.0, m, diameter, dim=d))
+    cooling = (1.0 - e**2) * w1 * (1.0 + 3.0 * b2 / 16.0) / d
+    with np.errstate(divide="ignore"):
+        return _out(np.where(cooling > 0.0, (m * xi / np.where(cooling > 0.0, cooling, 1.0))
+                             ** (2.0 / 3.0), np.inf))
+
+
 def haff_temperature(t, T0, t0):
     """Haff's law T(t) = T0 / (1 + t/t0)².  Same units as T0; t and t0 in the same time units.
 

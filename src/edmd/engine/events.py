@@ -11,6 +11,8 @@ j >= 0                 collision with particle j (stale unless ``ncoll[j]`` stil
 −1 − w, 0 <= w < 2d    crossing of wall w of the particle's cell (w = 2k + 1 the upper
                        wall of axis k, 2k the lower one; :func:`cells.crossing_time`)
 REBUILD_CODE           rebuild of the particle's neighbour list (neighbour scheme)
+KICK_CODE              a random kick of the particle and a random partner
+                       (:mod:`edmd.engine.drive`)
 WALL_CODE − w          hit of wall w of the box (w = 2k lower, 2k + 1 upper wall of axis k;
                        :mod:`edmd.engine.walls`)
 NO_EVENT               none (its time is infinite, so it is never popped)
@@ -32,6 +34,7 @@ from .collide import collide
 from .jit import kernel
 from .layout import T, V, X
 from .neighbours import rebuild
+from .drive import on_kick
 from .walls import on_wall
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, CROSSINGS, DISSIPATED, DMIN, ENERGY, IDLE,
                     MASS, REBUILDS, SCALE, STALE, TRUE_NOW, VIRIAL)
@@ -41,6 +44,8 @@ NO_EVENT = -1_000_000
 REBUILD_CODE = -100
 #: wall w of the box is WALL_CODE − w
 WALL_CODE = -200
+#: the particle's kick clock rings
+KICK_CODE = -300
 
 # kinds, as :func:`kind_of` tells them apart
 COLLISION = 0
@@ -48,9 +53,10 @@ CROSSING = 1
 NONE = 2
 REBUILD = 3
 WALL = 4
+KICK = 5
 
 # what a handler reports to the loop
-NOTHING = 0      # no collision (a stale event, a crossing, a rebuild or a wall hit)
+NOTHING = 0      # no collision (a stale event, a crossing, a rebuild, a wall hit or a kick)
 COLLIDED = 1     # a collision of i and the returned partner
 COLLAPSED = 2    # a collision that completed an inelastic-collapse burst: stop the run
 OVERFLOW = 3     # a neighbour list would overflow: nothing changed; grow the lists and restart
@@ -87,6 +93,8 @@ def kind_of(code):
         return CROSSING
     if code == REBUILD_CODE:
         return REBUILD
+    if code == KICK_CODE:
+        return KICK
     if code > NO_EVENT:
         return WALL
     return NONE
@@ -178,6 +186,22 @@ def on_crossing(i, code, par, grid, sc):
     sc.ist[CROSSINGS] += 1
 
 
+@kernel()
+def on_rare(i, code, te, par, grid, nb, ev, sc, model):
+    """The handlers of the kinds that are rare in a periodic box of the cell scheme (a list
+    rebuild, a wall hit, a kick), compiled apart from the loop: inlined, their code measured
+    3–4 % of the loop's speed on periodic runs that never use them."""
+    kind = kind_of(code)
+    if kind == REBUILD:
+        sc.ist[REBUILDS] += 1
+        return -1, (NOTHING if rebuild(i, par, grid, nb) else OVERFLOW)
+    if kind == WALL:
+        if not on_wall(WALL_CODE - code, i, par, grid.box, grid.walls, sc, model.drive.rng):
+            sc.ist[STALE] += 1
+        return -1, NOTHING
+    return on_kick(i, te, par, ev, sc, model.drive, grid.box.shape[0]), NOTHING
+
+
 @kernel(inline="always")
 def dispatch(i, te, par, grid, nb, ev, sc, model, lim):
     """Run the handler of particle i's event at engine time te (i is already moved to te).
@@ -187,13 +211,8 @@ def dispatch(i, te, par, grid, nb, ev, sc, model, lim):
     kind = kind_of(code)
     if kind == COLLISION:
         return on_collision(i, code, te, par, grid, ev, sc, model, lim)
-    if kind == REBUILD:
-        sc.ist[REBUILDS] += 1
-        return -1, (NOTHING if rebuild(i, par, grid, nb) else OVERFLOW)
-    if kind == WALL:
-        if not on_wall(WALL_CODE - code, i, par, grid.box, grid.walls, sc):
-            sc.ist[STALE] += 1
+    if kind == CROSSING:
+        on_crossing(i, code, par, grid, sc)
         return -1, NOTHING
-    # CROSSING ("no event" only ever has an infinite time, which stops the loop before)
-    on_crossing(i, code, par, grid, sc)
-    return -1, NOTHING
+    # ("no event" only ever has an infinite time, which stops the loop before)
+    return on_rare(i, code, te, par, grid, nb, ev, sc, model)

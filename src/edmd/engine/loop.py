@@ -65,7 +65,7 @@ def wrap_records(par, box):
 
 
 @kernel()
-def rebase(t, par, dim, cal, sc):
+def rebase(t, par, dim, cal, sc, ev):
     """Move every particle to engine time t and make t the new time origin.
 
     Keeps clocks small so that positions keep full precision over long runs. Event times shift
@@ -77,6 +77,9 @@ def rebase(t, par, dim, cal, sc):
     for i in range(P.shape[0]):
         advance(i, t, P, dim)
         P[i, T] = 0.0
+    kick_at = ev.kick_at
+    for i in range(kick_at.shape[0]):
+        kick_at[i] -= t
     sc.fs[BASE] = sc.fs[TRUE_NOW]
     sc.fs[T_NOW] = 0.0
     sc.ist[REBASES] += 1
@@ -206,12 +209,12 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
             # whole-system operations at collision counts, so that chunked runs agree
             nc = ist[COLLISIONS]
             if rescale_every > 0 and nc % rescale_every == 0:
-                rebase(te, par, dim, cal, sc)
+                rebase(te, par, dim, cal, sc, ev)
                 rescale(lim.rescale_temperature, par, dim, sc)
                 predict_all(0.0, par, grid, nb, ev, cal)
                 continue
             if rebase_every > 0 and nc % rebase_every == 0:
-                rebase(te, par, dim, cal, sc)
+                rebase(te, par, dim, cal, sc, ev)
                 te = 0.0
             if lim.resort_every > 0 and nc % lim.resort_every == 0:
                 # the driver re-sorts the storage (engine.storage) after the re-prediction

@@ -7,7 +7,8 @@ the codes are listed in :mod:`edmd.engine.events`).
 import numpy as np
 
 from .cells import crossing_time
-from .events import REBUILD_CODE, crossing_code, listed, wall_code
+from .drive import driven
+from .events import KICK_CODE, REBUILD_CODE, crossing_code, listed, wall_code
 from .geometry import collision_time
 from .jit import kernel
 from .layout import D, T, V, X
@@ -107,8 +108,8 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
 
 @kernel(inline="always", error_model="numpy")
 def predict(i, t, particles, grid, events):
-    """The time of the earliest event of particle i after time t (a collision, a cell crossing
-    or a hit of a box wall); its partner code and the
+    """The time of the earliest event of particle i after time t (a collision, a cell crossing,
+    a hit of a box wall or a random kick); its partner code and the
     partner's collision counter go to ``events.partner[i]``, ``events.stamp[i]`` (the time
     itself lives only in the event calendar).
 
@@ -141,6 +142,11 @@ def predict(i, t, particles, grid, events):
         if tw < best:
             best = tw
             partner = wall_code(w)
+    if driven(events):
+        tk = events.kick_at[i] - t
+        if tk < best:
+            best = max(tk, 0.0)
+            partner = KICK_CODE
     best, partner = _visit_cells(True, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best,
                                  partner)
     set_event(i, partner, particles, events)

@@ -7,8 +7,8 @@ arrays are stored under their names) and the checkpoint's shape and dtype check
 (:func:`check_arrays`); a new array is one new row.
 
 The kernels receive the groups as NamedTuples of arrays (:func:`groups`): ``Particles``,
-``Grid``, ``Neighbours`` (empty in the cell scheme), ``Events``, ``Calendar``, ``Scalars`` and
-``Model``, plus the run's ``Limits``. A
+``Grid`` (with its ``Walls``), ``Neighbours`` (empty in the cell scheme), ``Events``,
+``Calendar``, ``Scalars`` and ``Model`` (with its ``Drive``), plus the run's ``Limits``. A
 NamedTuple is unpacked into its members by the compiler, so a kernel that takes a group costs
 what the same kernel with the arrays spelled out does (measured: ``benchmarks/RESULTS.md``).
 
@@ -84,7 +84,6 @@ class Walls(NamedTuple):
     impulse: np.ndarray  # (2d,) float64 normal momentum taken up (true units)
     work: np.ndarray     # (2d,) float64 kinetic energy put in (true units; < 0: taken out)
     hits: np.ndarray     # (2d,) int64 particles that hit the wall
-    rng: np.ndarray      # (1,) uint64 SplitMix64 state of the random draws (thermal walls)
 
 
 class Neighbours(NamedTuple):
@@ -102,6 +101,8 @@ class Events(NamedTuple):
 
     partner: np.ndarray  # (N,) j >= 0 a collision with j, -1 - w a crossing of cell wall w
     stamp: np.ndarray    # (N,) int64 the partner's ncoll when predicted (stale if changed)
+    kick_at: np.ndarray  # (N,) float64 engine time of each particle's next random kick
+                         # (edmd.engine.drive); no rows when the gas is not driven
 
 
 class Calendar(NamedTuple):
@@ -120,11 +121,24 @@ class Scalars(NamedTuple):
     ist: np.ndarray     # (len(COUNTS),) int64
 
 
+class Drive(NamedTuple):
+    """Random driving (:mod:`edmd.engine.drive`) and the random stream every stochastic rule
+    (kicks, thermal walls) draws from."""
+
+    params: np.ndarray     # (2,) float64 noise strength ξ0² and kick rate λ (true units; 0: none)
+    work: np.ndarray       # (1,) float64 kinetic energy the kicks put in (true units)
+    kicks: np.ndarray      # (1,) int64 kicks so far
+    engine_of: np.ndarray  # (N,) the storage slot of each user particle (no rows: not driven)
+    rng: np.ndarray        # (1,) uint64 SplitMix64 state (edmd.engine.walls.uniform)
+
+
 class Model(NamedTuple):
-    """A lowered restitution model (:meth:`edmd.restitution.RestitutionModel.lower`)."""
+    """The lowered physics: a restitution model (:meth:`edmd.restitution.RestitutionModel.lower`)
+    and the driving."""
 
     kind: int
     params: np.ndarray  # (N_PARAMS,) float64
+    drive: Drive
 
 
 class Limits(NamedTuple):
@@ -175,12 +189,12 @@ FIELDS = (
     Field("wall_impulse", Walls, np.float64, ("walls",)),
     Field("wall_work", Walls, np.float64, ("walls",)),
     Field("wall_hits", Walls, np.int64, ("walls",)),
-    Field("rng", Walls, np.uint64, (1,)),
     Field("centre", Neighbours, np.float64, ("listed", 3)),
     Field("nbr", Neighbours, INDEX, ("listed", "capacity")),
     Field("count", Neighbours, INDEX, ("listed",)),
     Field("evp", Events, INDEX, ("n",)),
     Field("evc", Events, np.int64, ("n",)),
+    Field("kick_at", Events, np.float64, ("driven",), fill=np.inf),
     Field("queue", Calendar, np.float64, ("slots", 2), aligned=True),
     Field("hpos", Calendar, INDEX, ("n", 3)),
     Field("qkey", Calendar, np.float64, ("n",)),
@@ -188,17 +202,23 @@ FIELDS = (
     Field("fs", Scalars, np.float64, (len(REALS),)),
     Field("ist", Scalars, np.int64, (len(COUNTS),)),
     Field("params", Model, np.float64, (N_PARAMS,)),
+    Field("kick_params", Drive, np.float64, (2,)),
+    Field("kick_work", Drive, np.float64, (1,)),
+    Field("kicks", Drive, np.int64, (1,)),
+    Field("engine_of", Drive, INDEX, ("driven",)),
+    Field("rng", Drive, np.uint64, (1,)),
 )
 
 NAMES = tuple(f.name for f in FIELDS)
 
 
-def sizes(n: int, dim: int, cells: int, capacity: int = 0, walled: bool = False) -> dict:
+def sizes(n: int, dim: int, cells: int, capacity: int = 0, walled: bool = False,
+          driven: bool = False) -> dict:
     """The size names the table's shapes use (``capacity`` 0: the cell scheme, no lists;
-    ``walled`` False: a periodic box, no wall rows)."""
+    ``walled`` False: a periodic box, no wall rows; ``driven`` False: no kick rows)."""
     return {"n": n, "dim": dim, "cells": cells, "slots": n + QOFF, "buckets": buckets_for(n),
             "listed": n if capacity > 0 else 0, "capacity": capacity,
-            "walls": 2 * dim if walled else 0}
+            "walls": 2 * dim if walled else 0, "driven": n if driven else 0}
 
 
 def shape_of(field: Field, size: dict) -> tuple:
@@ -206,9 +226,9 @@ def shape_of(field: Field, size: dict) -> tuple:
 
 
 def allocate(n: int, dim: int, cells: int, group: type | None = None,
-             capacity: int = 0, walled: bool = False) -> dict:
+             capacity: int = 0, walled: bool = False, driven: bool = False) -> dict:
     """Every engine array (or those of one group), at its start value, by name."""
-    size = sizes(n, dim, cells, capacity, walled)
+    size = sizes(n, dim, cells, capacity, walled, driven)
     out = {}
     for f in FIELDS:
         if group is not None and f.group is not group:
@@ -241,7 +261,7 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     """None if ``arrays`` holds every field at its shape and dtype, else what is wrong. The
     sizes the file does not state are read off the arrays that define them: the cells from
     ``ncell``, the lists' capacity from ``nbr`` (0, no rows: the cell scheme), whether the box
-    has walls from ``wall_kind`` (no rows: periodic)."""
+    has walls from ``wall_kind`` (no rows: periodic), whether it is driven from ``kick_at``."""
     missing = [f.name for f in FIELDS if f.name not in arrays]
     if missing:
         return f"lacks arrays {missing}: not a complete checkpoint"
@@ -250,7 +270,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     nbr = arrays["nbr"]
     capacity = nbr.shape[1] if nbr.ndim == 2 and nbr.shape[0] > 0 else 0
     walled = arrays["wall_kind"].ndim == 1 and arrays["wall_kind"].shape[0] > 0
-    size = sizes(n, dim, cells, capacity, walled)
+    driven = arrays["kick_at"].ndim == 1 and arrays["kick_at"].shape[0] > 0
+    size = sizes(n, dim, cells, capacity, walled, driven)
     for f in FIELDS:
         shape, a = shape_of(f, size), arrays[f.name]
         if a.shape != shape or a.dtype != f.dtype:
@@ -278,7 +299,7 @@ def groups(arrays: dict, skin: float, kind: int, delta: float):
     grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]), walls)
     return (Particles(*members(Particles)), grid, nb,
             Events(*members(Events)), Calendar(*members(Calendar)),
-            Scalars(*members(Scalars)), Model(kind, *members(Model)))
+            Scalars(*members(Scalars)), Model(kind, *members(Model), Drive(*members(Drive))))
 
 
 @kernel(inline="always")

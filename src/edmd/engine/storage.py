@@ -19,7 +19,7 @@ from .queue import CURSOR_CELL, ID, QOFF
 
 #: rows are particles (they move with their particle)
 _ROWS = ("P", "mass", "ncoll", "tlast", "burst", "images", "order", "cellc", "nxt", "prv",
-         "centre", "nbr", "count", "evp", "evc", "hpos", "qkey")
+         "centre", "nbr", "count", "evp", "evc", "kick_at", "hpos", "qkey")
 
 
 def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:
@@ -61,7 +61,7 @@ def resort(arrays: dict) -> None:
             a[...] = a[perm]
     # the particle indices stored in the arrays
     _rename(arrays["evp"], inv)
-    for name in ("head", "nxt", "prv", "qhead"):
+    for name in ("head", "nxt", "prv", "qhead", "engine_of"):
         _rename(arrays[name], inv)
     _rename(arrays["hpos"][:, 1:], inv)
     nbr, count = arrays["nbr"], arrays["count"]

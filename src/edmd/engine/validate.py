@@ -33,7 +33,9 @@ The invariants, by group (see the modules named):
 * Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
   particle's centre at least its radius inside a wall; the collision counts then sum to twice
-  the collisions plus the wall hits (a hit renews the particle's stamp).
+  the collisions plus the wall hits (a hit renews the particle's stamp) plus twice the kicks.
+* Drive (:mod:`~edmd.engine.drive`): without kick clocks, zero parameters and kicks; with them,
+  positive strength and rate, clocks not before now, ``engine_of`` the inverse of ``order``.
 
 A tolerance of round-off size applies where the engine itself rounds (clocks against now, a
 position against its cell's skin, ncell × cellw against the box).
@@ -50,7 +52,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
-from .events import NO_EVENT, REBUILD_CODE, WALL_CODE
+from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, WALL_CODE
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
                     T_NOW, TRUE_NOW, shape_of, sizes)
@@ -201,18 +203,19 @@ def _particles(a, n, dim):
         return (f"cell widths {cellw.tolist()} are narrower than the largest diameter "
                 f"{dmax}: contacts would be missed")
     ncoll, collisions = a["ncoll"], int(a["ist"][COLLISIONS])
-    most = collisions + int(a["wall_hits"].sum())
+    most = collisions + int(a["wall_hits"].sum()) + 2 * int(a["kicks"][0])
     if ncoll.min() < 0 or ncoll.max() > most:
         i = _at((ncoll < 0) | (ncoll > most))
-        return (f"array 'ncoll'[{i}] = {ncoll[i]} is outside [0, {most}] (the collisions and "
-                "wall hits in 'ist' and 'wall_hits')")
-    # the float sum catches an int64 sum that wrapped around; a wall hit counts too
-    hits = int(a["wall_hits"].sum())
+        return (f"array 'ncoll'[{i}] = {ncoll[i]} is outside [0, {most}] (the collisions, "
+                "wall hits and kicks in 'ist', 'wall_hits' and 'kicks')")
+    # the float sum catches an int64 sum that wrapped around; wall hits and kicks count too
+    hits = int(a["wall_hits"].sum()) + 2 * int(a["kicks"][0])
     expected = 2 * collisions + hits
     if (int(ncoll.sum()) != expected
             or abs(ncoll.sum(dtype=np.float64) - float(expected)) > 1e-6 * (1 + expected)):
         return (f"the particles' collision counts ('ncoll') sum to {ncoll.sum()}, not twice the "
-                f"{collisions} collisions in 'ist' plus the {hits} wall hits")
+                f"{collisions} collisions in 'ist' plus the wall hits and twice the kicks "
+                f"({hits})")
     tlast = a["tlast"]
     wrong = ~((tlast <= fs[TRUE_NOW]) & ((tlast >= 0) | (tlast == -np.inf)))
     if wrong.any():
@@ -328,6 +331,9 @@ def _events(a, n, dim):
         if walls.size:
             ok |= np.isin(evp, WALL_CODE - walls)
             what += f", a box wall code {(WALL_CODE - walls).tolist()}"
+        if a["kick_at"].shape[0]:
+            ok |= evp == KICK_CODE
+            what += f", a kick ({KICK_CODE})"
     if not ok.all():
         i = _at(~ok)
         return (f"array 'evp'[{i}] = {evp[i]} is neither a particle (0..{n - 1}), {what} "
@@ -476,6 +482,36 @@ def _walls(a, n, dim):
     return None
 
 
+def _drive(a, n, dim):
+    kick_at, params = a["kick_at"], a["kick_params"]
+    p = _finite("kick_params", params) or _finite("kick_work", a["kick_work"])
+    if p:
+        return p
+    if a["kicks"][0] < 0:
+        return f"array 'kicks' = {a['kicks'].tolist()} is negative"
+    if kick_at.shape[0] == 0:
+        if np.any(params != 0) or a["kicks"][0] != 0:
+            return "arrays 'kick_params' and 'kicks' are not zero in an undriven run"
+        return None
+    if not np.all(params > 0):
+        return f"array 'kick_params' = {params.tolist()}: strength and rate must be positive"
+    now = a["fs"][T_NOW]
+    p = _finite("kick_at", kick_at)
+    if p:
+        return p
+    early = kick_at < now - _ROUND * (1.0 + abs(now))
+    if early.any():
+        i = _at(early)
+        return f"array 'kick_at'[{i}] = {kick_at[i]} is before the engine time {now}"
+    engine_of = a["engine_of"]
+    p = _range("engine_of", engine_of, 0, n)
+    if p:
+        return p
+    if not np.array_equal(a["order"][engine_of], np.arange(n)):
+        return "array 'engine_of' is not the inverse of 'order'"
+    return None
+
+
 def check_state(arrays: dict, n: int, dim: int) -> str | None:
     """None if the engine arrays ``arrays`` (of :data:`~edmd.engine.state.FIELDS`, at the shapes
     and dtypes :func:`~edmd.engine.state.check_arrays` checked) form a state the kernels can run,
@@ -485,7 +521,7 @@ def check_state(arrays: dict, n: int, dim: int) -> str | None:
     if not 1 <= n < np.iinfo(INDEX).max:
         return f"n = {n}: the engine holds 1 to {np.iinfo(INDEX).max - 1} particles" + _FIX
     for part in (_scalars, _grid, _particles, _neighbours, _cells, _events, _calendar, _model,
-                 _walls):
+                 _walls, _drive):
         problem = part(arrays, n, dim)
         if problem:
             return problem + _FIX

@@ -8,9 +8,10 @@ walls did: the normal momentum they took up (for the pressure on each wall), the
 put in (negative: took out) and their hits; in a fully periodic box its arrays have no rows
 (:func:`walled` is False) and nothing here runs.
 
-Thermal walls draw random numbers from one SplitMix64 stream (G. Steele, D. Lea & C. Flood,
-OOPSLA 2014; the constants are those of the paper) whose 64-bit state is part of the engine
-state and so of every checkpoint: a resumed run draws the same numbers as an uninterrupted one.
+Thermal walls (and random kicks, :mod:`edmd.engine.drive`) draw random numbers from one
+SplitMix64 stream (G. Steele, D. Lea & C. Flood, OOPSLA 2014; the constants are those of the
+paper) whose 64-bit state (``Drive.rng``) is part of the engine state and so of every
+checkpoint: a resumed run draws the same numbers as an uninterrupted one.
 """
 
 import numpy as np
@@ -102,7 +103,7 @@ def reflect(kind, params, vn, m, scale, rng):
 
 
 @kernel(inline="always")
-def on_wall(w, i, par, box, walls, sc):
+def on_wall(w, i, par, box, walls, sc, rng):
     """Particle i (synchronised to the event) hits wall w: its velocity changes by the wall's
     rule, the wall's momentum, energy and hit sums grow, and its collision count (the stamp of
     the other particles' events with it) too. False (nothing changed) if, by round-off, it is
@@ -120,13 +121,13 @@ def on_wall(w, i, par, box, walls, sc):
     before = 0.0
     for a in range(box.shape[0]):
         before += P[i, V + a] * P[i, V + a]
-    out = reflect(kind, walls.params[w], vn, m, scale, walls.rng)
+    out = reflect(kind, walls.params[w], vn, m, scale, rng)
     P[i, V + k] = out * inward
     if kind == KIND_THERMAL:
         spread = np.sqrt(walls.params[w, 0] / m) * scale
         for a in range(box.shape[0]):
             if a != k:
-                P[i, V + a] = spread * gaussian(walls.rng)
+                P[i, V + a] = spread * gaussian(rng)
     after = 0.0
     for a in range(box.shape[0]):
         after += P[i, V + a] * P[i, V + a]

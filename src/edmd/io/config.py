@@ -311,8 +311,20 @@ Restitution = Annotated[
 ]
 
 
+class WhiteNoiseTable(BaseModel):
+    """Random kicks that heat the gas (edmd.WhiteNoise)."""
+
+    model_config = _STRICT
+    kind: Literal["white_noise"]
+    strength: float = Field(gt=0, allow_inf_nan=False,
+                            description="noise strength ξ0² (d⟨v²⟩/dt = d ξ0² from the kicks)")
+    rate: float = Field(gt=0, allow_inf_nan=False,
+                        description="kicks per particle per unit time (well above the "
+                                    "collision frequency for the white-noise limit)")
+
+
 class ModelConfig(BaseModel):
-    """[model]: what a collision does."""
+    """[model]: what a collision does, and what drives the gas."""
 
     model_config = _STRICT
     restitution: Restitution = Field(
@@ -324,6 +336,21 @@ class ModelConfig(BaseModel):
         json_schema_extra={"example_value": {"model": "tc", "eps": 0.8, "tc": 1e-5},
                            "more_examples": [{"model": "viscoelastic", "eps_at": 0.9,
                                               "speed": 1.0}]})
+
+    driving: WhiteNoiseTable | None = Field(
+        None,
+        description=('energy input that makes a granular gas reach a steady state: '
+                     '{ kind = "white_noise", strength, rate } (random kicks in pairs of '
+                     "opposite momentum); none by default"),
+        json_schema_extra={"example_value": {"kind": "white_noise", "strength": 0.5,
+                                             "rate": 20.0}})
+
+    def driving_model(self):
+        """The :mod:`edmd.driving` model this table describes (None: no driving)."""
+        from ..driving import WhiteNoise
+
+        d = self.driving
+        return None if d is None else WhiteNoise(d.strength, d.rate)
 
     def restitution_model(self):
         """The :mod:`edmd.restitution` model object this table describes."""
@@ -531,6 +558,10 @@ class Config(BaseModel):
 
     @model_validator(mode="after")
     def _countable(self):
+        if self.model.driving is not None and self.run.rescale_every > 0:
+            raise _conflict("run.rescale_every",
+                            "rescale_every is for cooling runs; a driven gas (model.driving) "
+                            "reaches its own steady state: set it to 0")
         if self.system.dim == 2 and self.boundary.z != "periodic":
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")

@@ -1,0 +1,74 @@
+"""Driving: energy put into the gas from outside its collisions, so that a granular gas
+reaches a steady state instead of cooling.
+
+A driving model is a small immutable object; the compiled engine runs it from its lowered
+parameters (:meth:`WhiteNoise.lower`, :mod:`edmd.engine.drive`).
+
+:class:`WhiteNoise` is the stochastic thermostat of granular kinetic theory (Williams &
+MacKintosh, Phys. Rev. E 54, R9 (1996); van Noije & Ernst, Granular Matter 1, 57 (1998); van
+Noije, Ernst, Trizac & Pagonabarraga, Phys. Rev. E 59, 4326 (1999)): random velocity kicks at
+Poisson times, in pairs of opposite momentum so that the total momentum is kept, at rate
+``rate`` per particle, each velocity component receiving white noise of strength ``strength``
+= ξ0² (for equal masses d⟨v²⟩/dt = d ξ0² from the kicks alone; velocity² per time). In the
+steady state the heating balances the collisional cooling: m ξ0² = ζ(T) T
+(:func:`edmd.analysis.theory.white_noise_temperature`).
+
+Conventions: k_B = 1; rates and strengths in the run's true time units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidParameterError
+
+
+def _positive(x, name) -> float:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class WhiteNoise:
+    """Random kicks of noise strength ``strength`` (ξ0², velocity² per time) at ``rate`` kicks
+    per particle per time. Choose ``rate`` well above the collision frequency (e.g. 5–10
+    kicks per collision) for the white-noise limit; each kick then changes a velocity by
+    ~√(ξ0²/rate), a small fraction of the thermal speed."""
+
+    strength: float
+    rate: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "strength", _positive(self.strength, "noise strength"))
+        object.__setattr__(self, "rate", _positive(self.rate, "kick rate"))
+
+    def heating_rate(self, mass: float = 1.0) -> float:
+        """dT/dt from the kicks alone for particles of equal ``mass``: m ξ0²."""
+        return mass * self.strength
+
+    def lower(self) -> np.ndarray:
+        return np.array([self.strength, self.rate])
+
+    def to_dict(self) -> dict:
+        return {"driving": "white_noise", "strength": self.strength, "rate": self.rate}
+
+
+def driving_from_dict(d: dict | None) -> WhiteNoise | None:
+    """Inverse of ``driving.to_dict()`` (None: no driving)."""
+    if d is None:
+        return None
+    d = dict(d)
+    if d.pop("driving", None) != "white_noise":
+        raise InvalidParameterError(f"unknown driving {d!r}; expected white_noise")
+    try:
+        return WhiteNoise(**d)
+    except TypeError as exc:
+        raise InvalidParameterError(f"bad parameters for white-noise driving: {exc}") from None

@@ -1,0 +1,87 @@
+"""Random kicks: the stochastic (white-noise) thermostat of a driven granular gas, as events of
+the one dispatch (:mod:`edmd.driving` is the Python side: the model and its checks).
+
+Every particle carries a Poisson clock of rate λ/2 in true time (``Events.kick_at`` holds the
+engine time it next rings). When it rings, the particle i and a partner j drawn uniformly among
+the others receive opposite momentum kicks ±Δp, each component Gaussian with variance
+(2 μ_ij)² ξ0² / λ (μ_ij the reduced mass). Total momentum is kept exactly; each particle takes
+part in kicks at rate λ on average, so that for equal masses its velocity receives white noise
+of strength ξ0²: d⟨v²⟩/dt = d ξ0², dT/dt = m ξ0² from the kicks alone (Williams & MacKintosh,
+Phys. Rev. E 54, R9 (1996); van Noije, Ernst, Trizac & Pagonabarraga, Phys. Rev. E 59, 4326
+(1999)). Kicks much more frequent than collisions (λ ≫ the collision frequency) approach the
+white-noise limit.
+
+The partner is drawn by its *user* index (``Drive.engine_of`` maps it to its storage slot), so
+that a re-sort of the storage (:mod:`edmd.engine.storage`) does not change the run.
+"""
+
+import numpy as np
+
+from .jit import kernel
+from .layout import T, V, X
+from .state import ENERGY, SCALE
+from .walls import gaussian, uniform
+
+
+@kernel(inline="always")
+def driven(ev):
+    """True if the gas is driven by kicks (the kick clocks have rows)."""
+    return ev.kick_at.shape[0] > 0
+
+
+@kernel(inline="always")
+def next_kick(t, drive, scale):
+    """The engine time of the next ring of a Poisson clock of rate λ/2 (true time) after
+    engine time t (engine durations are true ones / S)."""
+    rate = 0.5 * drive.params[1]
+    return t - np.log1p(-uniform(drive.rng)) / (rate * scale)
+
+
+@kernel()
+def start_kicks(t, ev, drive, scale):
+    """Draw every particle's first kick time after engine time t."""
+    for i in range(ev.kick_at.shape[0]):
+        ev.kick_at[i] = next_kick(t, drive, scale)
+
+
+@kernel(inline="always")
+def on_kick(i, te, par, ev, sc, drive, dim):
+    """Particle i's kick clock rings at engine time te (i is synchronised): i and a random
+    partner get opposite kicks; i's clock is wound for its next ring. Returns the partner (to
+    be re-predicted besides i). Both collision counts, the stamps of other particles' events
+    with them, grow."""
+    P, mass, order = par.P, par.mass, par.order
+    n = P.shape[0]
+    fs = sc.fs
+    scale = fs[SCALE]
+    # a partner among the other n - 1 user indices
+    u = int(uniform(drive.rng) * (n - 1))
+    if u >= order[i]:
+        u += 1
+    j = drive.engine_of[u]
+    dt = te - P[j, T]
+    for k in range(dim):
+        P[j, X + k] += P[j, V + k] * dt
+    P[j, T] = te
+    mi = mass[i]
+    mj = mass[j]
+    mu = mi * mj / (mi + mj)
+    # momentum kick in engine units (engine velocities are S x true ones)
+    spread = 2.0 * mu * np.sqrt(drive.params[0] / drive.params[1]) * scale
+    gained = 0.0
+    for k in range(dim):
+        dp = spread * gaussian(drive.rng)
+        vi = P[i, V + k]
+        vj = P[j, V + k]
+        ui = vi + dp / mi
+        uj = vj - dp / mj
+        gained += 0.5 * (mi * (ui * ui - vi * vi) + mj * (uj * uj - vj * vj))
+        P[i, V + k] = ui
+        P[j, V + k] = uj
+    fs[ENERGY] += gained
+    drive.work[0] += gained / (scale * scale)
+    drive.kicks[0] += 1
+    par.ncoll[i] += 1
+    par.ncoll[j] += 1
+    ev.kick_at[i] = next_kick(te, drive, scale)
+    return j

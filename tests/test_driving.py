@@ -1,0 +1,110 @@
+"""Random kicks (edmd.WhiteNoise, edmd.engine.drive): exact momentum and energy books, the
+heating rate of an elastic gas, the steady temperature of a heated granular gas against
+kinetic theory, and exact resumes and re-sorts."""
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd.analysis import theory
+from edmd.errors import InvalidParameterError
+
+
+def _driven(n=500, eta=0.1, eps=0.9, strength=0.5, rate=10.0, seed=2, **kw):
+    st = edmd.State.random(n, 2, packing_fraction=eta, seed=seed)
+    return st, edmd.Simulation(st, eps, driving=edmd.WhiteNoise(strength, rate), seed=seed, **kw)
+
+
+def test_kicks_keep_momentum_and_balance_the_energy_books():
+    st, sim = _driven()
+    sim.run(collisions=20_000)
+    s = sim.state
+    assert np.allclose(s.momentum, st.momentum, atol=1e-10)
+    assert sim.kicks > 10_000
+    books = st.kinetic_energy + sim.kick_work - sim.dissipated_energy
+    assert s.kinetic_energy == pytest.approx(books, rel=1e-10)
+
+
+def test_an_elastic_gas_heats_at_the_noise_strength():
+    """With nothing to cool it, dT/dt = m ξ0² exactly on average."""
+    st, sim = _driven(n=2000, eps=1.0, strength=0.2, rate=5.0)
+    sim.run(time=20.0)
+    slope = (sim.state.temperature - st.temperature) / sim.time
+    assert slope == pytest.approx(0.2, rel=0.03)
+
+
+@pytest.mark.parametrize("eps", [0.9, 0.8])
+def test_steady_temperature_matches_kinetic_theory(eps):
+    """The heated steady state: m ξ0² = ζ(T) T with the Enskog cooling rate (VALIDATION.md §3).
+    Measured at η = 0.05, N = 2000, 30 kicks per collision time: 1 % above the a2 = 0 theory
+    at ε = 0.9 (velocity correlations lower the collision rate a little)."""
+    st, sim = _driven(n=2000, eta=0.05, eps=eps, strength=0.5, rate=20.0, seed=3)
+    sim.run(collisions=60_000)
+    temps = []
+    for _ in range(40):
+        sim.run(collisions=4000)
+        temps.append(sim.state.temperature)
+    expected = theory.white_noise_temperature(0.5, eps, 0.05, dim=2)
+    assert np.mean(temps) == pytest.approx(expected, rel=0.03)
+
+
+def test_driven_checkpoint_and_resort_change_nothing(tmp_path):
+    """The kick clocks, the random stream and the partner draw (by user index) survive a
+    checkpoint and the storage re-sort: the runs agree bit for bit."""
+    st, whole = _driven(resort_every=0)
+    whole.run(collisions=8000)
+    _, part = _driven(resort_every=700)
+    part.run(collisions=3000)
+    part.save(tmp_path / "c.npz")
+    resumed = edmd.Simulation.load(tmp_path / "c.npz")
+    assert resumed.driving == edmd.WhiteNoise(0.5, 10.0)
+    resumed.run(collisions=5000)
+    assert np.array_equal(whole.state.positions, resumed.state.positions)
+    assert np.array_equal(whole.state.velocities, resumed.state.velocities)
+    assert whole.kick_work == resumed.kick_work and whole.kicks == resumed.kicks
+
+
+def test_driving_with_walls():
+    """Kicks and walls together: the books still balance."""
+    st = edmd.State.random(300, 2, packing_fraction=0.1, seed=1, walls="y")
+    sim = edmd.Simulation(st, 0.9, boundaries={"y": edmd.Wall(0.8)},
+                          driving=edmd.WhiteNoise(0.3, 5.0), seed=4)
+    sim.run(collisions=10_000)
+    books = (st.kinetic_energy + sim.kick_work + sim.wall_work.sum()
+             - sim.dissipated_energy)
+    assert sim.state.kinetic_energy == pytest.approx(books, rel=1e-10)
+
+
+def test_driving_errors():
+    st = edmd.State.random(100, 2, packing_fraction=0.2, seed=1)
+    noise = edmd.WhiteNoise(0.1, 1.0)
+    with pytest.raises(InvalidParameterError, match="rescale_every"):
+        edmd.Simulation(st, 0.9, driving=noise, rescale_every=1000)
+    with pytest.raises(InvalidParameterError, match="cell scheme"):
+        edmd.Simulation(st, 0.9, driving=noise, scheme="neighbours")
+    with pytest.raises(InvalidParameterError, match="WhiteNoise"):
+        edmd.Simulation(st, 0.9, driving=0.5)
+    with pytest.raises(InvalidParameterError, match="strength"):
+        edmd.WhiteNoise(-1.0, 1.0)
+    with pytest.raises(InvalidParameterError, match="rate"):
+        edmd.WhiteNoise(1.0, float("inf"))
+
+
+def test_driven_run_directory_resumes_exactly(tmp_path):
+    from edmd import runner
+    from edmd.io import config as _config
+
+    with pytest.raises(_config.ConfigError, match="did you mean 'white_noise'"):
+        _config.parse_config('[model]\ndriving = { kind = "white", strength = 1, rate = 2 }\n')
+    cfg = {"system": {"n": 300, "packing_fraction": 0.1, "seed": 2},
+           "model": {"restitution": 0.9,
+                     "driving": {"kind": "white_noise", "strength": 0.5, "rate": 10.0}},
+           "run": {"collisions_per_particle": 10},
+           "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
+    whole, part = str(tmp_path / "whole"), str(tmp_path / "part")
+    runner.run_directory(cfg, whole, quiet=True)
+    cfg["run"]["collisions_per_particle"] = 4
+    runner.run_directory(cfg, part, quiet=True)
+    runner.resume_directory(part, collisions_per_particle=10, quiet=True)
+    with open(f"{whole}/thermo.csv") as f, open(f"{part}/thermo.csv") as g:
+        assert f.read() == g.read()
