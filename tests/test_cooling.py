@@ -239,3 +239,41 @@ def test_tc_model_results_do_not_move_when_tc_is_halved():
     assert abs(a.rate - b.rate) < 3 * np.hypot(a.rate_err, b.rate_err) + 1e-4
     # and both are the inelastic rate, not an elastic one
     assert a.rate == pytest.approx((1 - eps**2) / 2, rel=0.03)
+
+
+# ----------------------------------------------------------------------------------------------
+# Haff residuals and the demo's Haff run (issue 15: N ≥ 10^4, residual plot)
+# ----------------------------------------------------------------------------------------------
+
+def test_haff_residuals_known_answers():
+    t = np.linspace(0.0, 500.0, 51)
+    T = 2.0 / (1 + t / 40.0) ** 2
+    # exact Haff data: residual 1 everywhere
+    np.testing.assert_allclose(C.haff_residuals(t, T, 2.0, 40.0), 1.0, rtol=1e-14)
+    # a wrong T0: a constant offset
+    np.testing.assert_allclose(C.haff_residuals(t, T, 1.0, 40.0), 2.0, rtol=1e-14)
+    # a wrong t0: ((1 + t/t0)/(1 + t/t0_true))², rising from 1 for t0 > t0_true
+    r = C.haff_residuals(t, T, 2.0, 50.0)
+    np.testing.assert_allclose(r, ((1 + t / 50.0) / (1 + t / 40.0)) ** 2, rtol=1e-14)
+    assert r[0] == pytest.approx(1.0) and np.all(np.diff(r) < 0)
+
+
+def test_demo_haff_run_is_homogeneous_and_on_haffs_law(tmp_path):
+    """The demo's Haff run as the demo runs it (N = 10^4, L = 0.49 L_c, ≈ 4 s): t0 within
+    0.5% of theory (measured 0.06%; at N = 2000 the fit is 1.2% off), residuals with the
+    fitted t0 flat around 1 and small (measured mean 1.0000, std 0.0023)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from edmd import cooling_demo
+
+    h = cooling_demo.haff_figures(str(tmp_path), seed=1, log=lambda *a: None)
+    assert (tmp_path / "haff.png").exists()
+    assert h["n"] == 10_000 and h["packing_fraction"] == pytest.approx(cooling_demo.HAFF_ETA,
+                                                                     rel=1e-3)
+    L_c = th.critical_length_dilute(cooling_demo.HAFF_ETA, 0.9, 2)
+    assert h["L_over_Lc"] == pytest.approx(h["L"] / L_c, rel=1e-3) and h["L_over_Lc"] < 0.5
+    assert abs(h["t0"] / h["t0_theory"] - 1) < 0.005
+    assert abs(h["residuals"]["fit_mean"] - 1) < 0.002
+    assert h["residuals"]["fit_std"] < 0.01
+    assert h["residuals"]["theory_max_abs"] < 0.02

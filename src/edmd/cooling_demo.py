@@ -40,31 +40,70 @@ def n_for(eta, L):
     return int(round(eta * L * L * 4 / math.pi))
 
 
-def haff_figures(out, seed, log=print):
-    eps, eta, L, dim = 0.9, 0.02, 150.0, 2
-    st = edmd.State.random(n=n_for(eta, L), dim=dim, box=L, seed=seed)
+#: Haff run of the demo: ε = 0.9, N = 10^4 disks at η = 0.00125, so that L = 2507σ ≈ L_c/2
+#: (dilute L_c = 5086σ, :func:`theory.critical_length_dilute`; it agrees with the VALIDATION
+#: table where both exist, 127 vs 126 at η = 0.05) — the "Haff and a2 tests: L ≤ 0.5 L_c" of
+#: VALIDATION.md. Dilute, so Enskog's χ(σ) = 1.001 and the run is cheap (≈ 3 s).
+HAFF_N = 10_000
+HAFF_ETA = 0.00125
+HAFF_EPS = 0.9
+
+
+def haff_figures(out, seed, log=print, n: int = HAFF_N, eta: float = HAFF_ETA):
+    eps, dim = HAFF_EPS, 2
+    L = math.sqrt(n * math.pi / 4 / eta)
+    st = edmd.State.random(n=n, dim=dim, box=L, seed=seed)
+    L_c = th.critical_length_dilute(st.packing_fraction, eps, dim)
     t = time.time()
     run = C.cooling_run(st, eps, collisions_per_particle=100, samples=200)
-    log(f"Haff run: N = {st.n}, eta = {st.packing_fraction:.4f}, {run.c[-1]:.0f} collisions per "
-          f"particle in {time.time() - t:.1f} s; T fell to {run.T[-1]:.3g}")
+    log(f"Haff run: N = {st.n}, eta = {st.packing_fraction:.5f}, L = {L:.0f} = "
+        f"{L / L_c:.2f} L_c, {run.c[-1]:.0f} collisions per particle in "
+        f"{time.time() - t:.1f} s; T fell to {run.T[-1]:.3g}")
     t_min = run.time[np.searchsorted(run.c, 5.0)]
     fit = C.haff_fit(run.time, run.T, t_min=t_min)
     fit.t0_theory = C.haff_theory_t0(eps, st.packing_fraction, fit.T0, dim=dim)
     log(f"  Haff fit: T0 = {fit.T0:.4f}, t0 = {fit.t0:.2f} ± {fit.t0_err:.2f}; theory "
           f"t0 = {fit.t0_theory:.2f} (ratio {fit.t0_ratio:.4f})")
-    fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
+    res_fit = C.haff_residuals(run.time, run.T, fit.T0, fit.t0)
+    res_th = C.haff_residuals(run.time, run.T, fit.T0, fit.t0_theory)
+    after = run.c >= 5.0
+    noise = math.sqrt(2.0 / (dim * st.n))
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(5.8, 6.4), constrained_layout=True,
+                                  gridspec_kw={"height_ratios": [3, 2]})
     tt = np.linspace(0, run.time[-1], 400)
     ax.loglog(1 + run.time / fit.t0, run.T, "o", ms=2.5, label="edmd")
     ax.loglog(1 + tt / fit.t0, fit.predict(tt), "k-", lw=1,
-              label=f"Haff fit, t0 = {fit.t0:.1f}")
+              label=f"Haff fit, t0 = {fit.t0:.0f} ± {fit.t0_err:.0f}")
     ax.loglog(1 + tt / fit.t0, th.haff_temperature(tt, fit.T0, fit.t0_theory), "C3--", lw=1,
-              label=f"theory (Enskog, DSMC a2), t0 = {fit.t0_theory:.1f}")
+              label=f"theory (Enskog, DSMC a2), t0 = {fit.t0_theory:.0f}")
     ax.set_xlabel("1 + t / t0")
     ax.set_ylabel("T")
-    ax.set_title(f"Haff's law, 2D, η = {eta}, ε = {eps}, N = {st.n}")
+    ax.set_title(f"Haff's law, 2D, η = {st.packing_fraction:.5f}, ε = {eps}, N = {st.n}, "
+                 f"L = {L:.0f}σ = {L / L_c:.2f} L_c", fontsize=9)
     ax.legend(fontsize=8)
+    axr.plot(run.c, res_fit, ".", ms=3, color="k", label="T / T_Haff, fitted T0, t0")
+    axr.plot(run.c, res_th, "-", lw=1, color="C3",
+             label="T / T_Haff, fitted T0, theory t0")
+    axr.axhline(1, color="k", lw=0.5)
+    axr.axvline(5.0, color="0.5", ls=":", lw=1, label="fit from c = 5")
+    lo = min(res_fit[after].min(), res_th[after].min())
+    hi = max(res_fit[after].max(), res_th[after].max())
+    pad = 0.3 * (hi - lo)
+    axr.set_ylim(lo - pad, hi + pad)
+    axr.set_xlabel("collisions per particle c = 2C/N")
+    axr.set_ylabel("T / T_Haff")
+    axr.legend(fontsize=7, loc="lower left")
     fig.savefig(os.path.join(out, "haff.png"), dpi=130)
     plt.close(fig)
+    # the scatter is far below √(2/(dN)): T of a closed system is not sampled from a heat
+    # bath, only the dissipated energy fluctuates (kept in the summary to say so)
+    resid = {"fit_mean": float(res_fit[after].mean()),
+             "fit_std": float(res_fit[after].std(ddof=1)),
+             "theory_max_abs": float(np.max(np.abs(res_th[after] - 1.0))),
+             "theory_final": float(res_th[-1]), "sampling_error_scale": noise}
+    log(f"  T/T_Haff (fit) after c = 5: mean {resid['fit_mean']:.4f}, std "
+        f"{resid['fit_std']:.4f}; theory t0: max |T/T_Haff − 1| = "
+        f"{resid['theory_max_abs']:.4f}")
 
     rate = C.cooling_rate_per_collision(run.c, run.T, c_min=5, eps=eps, dim=dim)
     log(f"  -dlnT/dc = {rate.rate:.5f} ± {rate.rate_err:.5f}; (1-eps^2)/d = {rate.theory:.5f}, "
@@ -81,6 +120,7 @@ def haff_figures(out, seed, log=print):
     fig.savefig(os.path.join(out, "t_vs_c.png"), dpi=130)
     plt.close(fig)
     return {"n": st.n, "eps": eps, "packing_fraction": st.packing_fraction, "T0": fit.T0,
+            "L": L, "L_over_Lc": L / L_c, "residuals": resid,
             "t0": fit.t0, "t0_err": fit.t0_err, "t0_theory": fit.t0_theory,
             "rate": rate.rate, "rate_err": rate.rate_err, "rate_theory": rate.theory,
             "rate_dsmc": rate.dsmc}
@@ -164,7 +204,10 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
     ax.set_ylim(0, L)
     ax.set_xlabel("x / σ")
     ax.set_ylabel("y / σ")
-    ax.set_title(f"2D, η = {eta}, ε = {eps}, N = {n}, c = {run.c[k]:.0f}")
+    ax.set_title(f"2D, η = {eta}, ε = {eps}, N = {n}, c = {run.c[k]:.0f}\n"
+                 f"L = {L:.0f}σ = {L / th.critical_length_2d(eta, eps):.1f} L_c "
+                 f"(L_c = {th.critical_length_2d(eta, eps):.0f}σ, VALIDATION table)",
+                 fontsize=10)
     fig.savefig(os.path.join(out, "clustering_snapshot.png"), dpi=150)
     plt.close(fig)
     # T / T_Haff and the structure indicators against c
@@ -192,7 +235,8 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
                       f"{L / th.critical_length_2d(eta, eps):.1f} L_c", fontsize=9)
     fig.savefig(os.path.join(out, "clustering_haff.png"), dpi=130)
     plt.close(fig)
-    return {"n": n, "L": L, "eps": eps, "t0_theory": t0_th, "c_departure": dep.c_departure,
+    return {"n": n, "L": L, "L_over_Lc": L / th.critical_length_2d(eta, eps), "eps": eps,
+            "packing_fraction": eta, "t0_theory": t0_th, "c_departure": dep.c_departure,
             "t_departure": dep.t_departure, "T_final": float(run.T[-1])}
 
 
@@ -208,27 +252,70 @@ def cooling_figures(out, quick=False, seed=1, log=print) -> dict:
         return os.path.join(out, name)
 
     sections = [
-        {"title": "Haff's law: a freely cooling gas (2D, η = 0.02, ε = 0.9, L = 150σ < L_c/2)",
-         "text": [f"Fitted t0 = {haff['t0']:.2f} ± {haff['t0_err']:.2f}; kinetic theory "
-                  f"(Enskog collision rate, DSMC a2) t0 = {haff['t0_theory']:.2f}. Per "
-                  f"collision: −d ln T/dc = {haff['rate']:.4f} ± {haff['rate_err']:.4f} "
-                  f"against (1 − ε²)/d = {haff['rate_theory']:.4f} and DSMC "
-                  f"{haff['rate_dsmc']}."],
-         "figures": [fig("haff.png"), fig("t_vs_c.png")]},
+        {"title": f"Haff's law: a freely cooling gas (2D, N = {haff['n']}, η = "
+                  f"{haff['packing_fraction']:.5f}, ε = {haff['eps']}, L = {haff['L']:.0f}σ = "
+                  f"{haff['L_over_Lc']:.2f} L_c)",
+         "text": [f"{haff['n']} disks, dilute and in a box of half the critical length (the "
+                  "VALIDATION rule for Haff tests, L ≤ L_c/2), so the gas stays homogeneous "
+                  f"for the whole run of 100 collisions per particle. Fitted t0 = "
+                  f"{haff['t0']:.1f} ± {haff['t0_err']:.1f} (from c = 5 on, T0 fitted too); "
+                  f"kinetic theory (Enskog collision rate, DSMC a2) t0 = "
+                  f"{haff['t0_theory']:.1f}. Per collision: −d ln T/dc = "
+                  f"{haff['rate']:.4f} ± {haff['rate_err']:.4f} against (1 − ε²)/d = "
+                  f"{haff['rate_theory']:.4f} and DSMC {haff['rate_dsmc']}.",
+                  "The residuals T/T_Haff (lower panel) show what the log–log plot hides: "
+                  f"with the fitted t0 they scatter by {haff['residuals']['fit_std']:.4f} "
+                  f"around {haff['residuals']['fit_mean']:.4f} with no trend while T falls by "
+                  "four decades (the scatter is far below the √(2/(dN)) = "
+                  f"{haff['residuals']['sampling_error_scale']:.3f} of a heat-bath sample: "
+                  "the energy of a closed system is not sampled, only its dissipation "
+                  "fluctuates); with the theory t0 they drift slowly, as a t0 off by "
+                  f"{100 * abs(haff['t0'] / haff['t0_theory'] - 1):.2f}% makes them, to "
+                  f"{haff['residuals']['theory_final']:.4f} at the end."],
+         "figures": [fig("haff.png"), fig("t_vs_c.png")],
+         "captions": [
+             "Haff's law. Top: T against 1 + t/t0 on log–log axes, where Haff's law is the "
+             "straight line of slope −2; black the fit, red dashed kinetic theory. Bottom: "
+             "T divided by Haff's law against collisions per particle, with the fitted and "
+             "the theoretical t0 (T0 fitted in both). Look for a trend in the residuals: "
+             "with the fitted t0 there is none; with the theory t0 the slow drift is the "
+             "small difference of the two t0.",
+             "T against collisions per particle on a log axis: a straight line "
+             "exp[−(1 − ε²)c/d] if every collision removes the same fraction of energy, "
+             "independent of the density and of time units. Look at the slope in the title "
+             "against the Maxwellian (1 − ε²)/d (black dashed) and DSMC (red dotted), which "
+             "differ by under 1%."]},
         {"title": "Sonine coefficient a2 in the homogeneous cooling state",
          "text": [f"a2 = {a2['a2']:.4f} ± {a2['a2_err']:.4f} (N = {a2['n']}, ε = {a2['eps']}) "
                   f"against DSMC {a2['dsmc']} and van Noije–Ernst "
                   f"{a2['van_noije_ernst']:.4f}."],
-         "figures": [fig("a2.png")]},
+         "figures": [fig("a2.png")],
+         "captions": [
+             "a2 of the cooling gas against collisions per particle (grey: every snapshot, "
+             "blue: means over blocks of 20 collisions per particle), the finite-N offset "
+             "subtracted. Look at the block means against the DSMC line (red dashed): a "
+             "cooling gas is not Maxwellian, and first-Sonine theory (dotted) underestimates "
+             "|a2|."]},
         {"title": f"Clustering: the end of the homogeneous cooling state (N = {clus['n']})",
          "text": [f"2D, η = 0.1, ε = 0.8, L = {L:.0f}σ = {L / th.critical_length_2d(0.1, 0.8):.0f}"
                   " L_c (VALIDATION table), TC model. T leaves Haff's law by more "
-                  f"than 10% at c = {clus['c_departure']}; the flow field grows before the "
+                  f"than 10% at c = {_fmt(clus['c_departure'])}; the flow field grows "
+                  "before the "
                   "density clusters. Lower panel: the fraction of the kinetic energy carried "
                   "by the cell-averaged velocities, divided by the fraction ≈ (occupied "
                   "cells)/N that uncorrelated velocities give (1 = homogeneous, ≫ 1 with "
                   "vortices), and the variance/mean of the cell counts (≈ S(0) < 1 when "
                   "homogeneous, ≫ 1 with clusters)."],
-         "figures": [fig("clustering_snapshot.png"), fig("clustering_haff.png")]},
+         "figures": [fig("clustering_snapshot.png"), fig("clustering_haff.png")],
+         "captions": [
+             f"The last snapshot of {clus['n']} disks in a box of L = "
+             f"{clus['L_over_Lc']:.1f} L_c, coloured by the local density in cells of four "
+             "mean free paths. Look for dense bands and empty holes: the homogeneous cooling "
+             "state has broken up into clusters.",
+             "Top: T divided by Haff's law with the theory t0, and where it first departs "
+             "by more than 10%. Bottom: the flow and density indicators, each relative to a "
+             "homogeneous gas (1). Look at the order: the flow indicator rises first "
+             "(vortices), the density one later (clusters), and T falls behind Haff's law "
+             "once they are large."]},
     ]
     return {"haff": haff, "a2": a2, "clustering": clus, "sections": sections}

@@ -138,6 +138,18 @@ def haff_fit(times, temperatures, T_err=None, *, t_min: float | None = None,
                          times=t, temperatures=T, t0_theory=t0_theory)
 
 
+def haff_residuals(times, T, T0, t0) -> np.ndarray:
+    """T / T_Haff(t) with T_Haff = T0 / (1 + t/t0)² — 1 where Haff's law holds.
+
+    ``times`` in σ √(m/T0) (any unit consistent with t0), ``T`` the kinetic temperatures
+    (k_B = 1). A constant offset means a wrong T0; a drift a wrong t0 (the residual then goes
+    as ((1 + t/t0)/(1 + t/t0_true))²); plus the noise of the dissipated energy, far below
+    the √(2/(d N)) of a heat-bath sample since the energy of a closed system is not sampled.
+    """
+    t = np.asarray(times, dtype=float)
+    return np.asarray(T, dtype=float) / theory.haff_temperature(t, T0, t0)
+
+
 def haff_theory_t0(eps, eta, T0=1.0, mass=1.0, diameter=1.0, *, dim, a2="dsmc") -> float:
     """Haff time t0 from theory: 1/t0 = (1 − ε²) ω_E(T0) (1 + 3a2/16) / (2d).
 
