@@ -153,3 +153,23 @@ def test_real_simulation_is_maxwellian_after_ten_collisions_per_particle():
     assert f.reduced_chi2 < 2.0, f.reduced_chi2
     assert abs(f.temperature - 1.0) < 3 * f.temperature_err
     assert f.ks_p_value > 1e-3
+
+
+def test_bin_average_is_the_mb_law_averaged_over_each_bin():
+    """2D |v|²: p = e^(−x/2T)/(2T), so the average over [a, b] is
+    (e^(−a/2T) − e^(−b/2T))/(b − a); a wide first bin lies well below p(0) = 1/(2T)."""
+    rng = np.random.default_rng(4)
+    T = 0.25
+    v = rng.normal(scale=math.sqrt(T), size=(2000, 2))
+    fit = fit_maxwell_boltzmann(v, bins=np.array([0.0, 0.5, 1.0, 2.0, 4.0]))
+    a, b = fit.edges[:-1], fit.edges[1:]
+    tt = fit.temperature
+    want = (np.exp(-a / (2 * tt)) - np.exp(-b / (2 * tt))) / (b - a)
+    np.testing.assert_allclose(fit.bin_average(), want, rtol=1e-12)
+    assert fit.bin_average()[0] < 0.7 * fit.pdf(0.0)      # (1 − e^−1)/0.5 · 2T ≈ 0.63
+    # it is what the histogram estimates (closed bins: the open tail beyond 4 is ~e^-8)
+    err = np.sqrt(fit.counts) / (fit.n_values * np.diff(fit.edges))
+    assert np.all(np.abs(fit.density - fit.bin_average()) < 4 * err + 1e-12)
+    ax = fit.plot(show_bin_average=True)
+    assert any("averaged over each bin" in t.get_text() for t in ax.get_legend().get_texts())
+    plt.close("all")

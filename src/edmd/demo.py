@@ -13,7 +13,6 @@ import os
 import time
 
 
-
 #: Wall time in seconds of one ``edmd demo`` (full) and ``edmd demo --quick``, compiled engine
 #: cached, measured on the project's shared 2-core machine (README and report quote it).
 MEASURED_SECONDS = {"full": 120, "quick": 25}
@@ -26,9 +25,12 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
 
     etas = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6] if not quick else [0.05, 0.2, 0.4]
     n = 1000 if not quick else 400
-    seeds = [1, 2, 3, 4, 5] if not quick else [1, 2]
+    from .study import derived_seeds
+
+    # seeds derived from the study's one base seed, like the study figures
+    seeds = derived_seeds(n=5 if not quick else 2)
     rate_n = 10_000 if not quick else 4000
-    rate_seeds = list(range(1, 9)) if not quick else [1, 2, 3, 4]
+    rate_seeds = derived_seeds(n=8 if not quick else 4)
     log(f"thermalization against packing fraction: η = {etas}; rate at N = {rate_n} "
         f"({len(rate_seeds)} seeds), χ² and a2-band times at N = {n} ({len(seeds)} seeds)")
     res = thermalization_study(etas, n=n, dim=2, seeds=seeds, duration=20.0, rate_n=rate_n,
@@ -39,7 +41,7 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
     fig.savefig(os.path.join(out, "thermalization_vs_packing_fraction.png"), dpi=110)
     plt.close(fig)
     ns = [64, 300, 1000, 10_000] if not quick else [64, 1000]
-    sc_seeds = [1, 2, 3, 4, 5] if not quick else [1, 2]
+    sc_seeds = derived_seeds(n=5 if not quick else 2)
     log(f"thermalization against N at η = 0.2: N = {ns}, {len(sc_seeds)} seeds")
     sc = thermalization_scaling(ns, 0.2, sc_seeds, duration=20.0, sample_every=0.5,
                                 rate_particles=50_000 if not quick else 8000)
@@ -115,80 +117,143 @@ def _fmt_pm(x, e):
     return f"{x:.4g} ± {e:.2g}"
 
 
-def _sections(out: str, s: dict):
+def _pm(stat: dict, digits: int = 3) -> str:
+    """'mean ± SE' of a study ``over_seeds`` entry."""
+    from .study import _pm as pm
+
+    return pm(stat, digits)
+
+
+def _comparison_table(entry: dict, seeds: list) -> dict:
+    from .study import BASE_SEED
+
+    return {"columns": ["quantity", f"edmd: mean ± SE over {len(seeds)} seeds",
+                        "the study", "what it says"],
+            "rows": entry["comparison"],
+            "caption": f"Seeds {', '.join(str(x) for x in seeds)} (derived from base seed "
+                       f"{BASE_SEED}); SE = sample standard deviation / √(number of seeds)."}
+
+
+def _figure1_section(title: str, f1: dict, path: str, gas: bool):
     from .report import Section
 
+    o = f1["over_seeds"]
+    k = len(f1["seeds"])
+    raw = f1["after_500_collisions"]
+    fin = f1["thermalized_snapshot"]
+    inputs = (f"Inputs: σ = 1 (the study gives no radius), so the box holds η = "
+              f"{f1['packing_fraction']:.2f} — "
+              + ("a gas, drawn because the study's own box is a dense fluid; "
+                 if gas else "a dense fluid, not a dilute gas (the same figure at a gas-like "
+                 "η is the next section); ")
+              + "velocity components uniform in a symmetric interval (the study says only "
+              "\"random variables\"; we take the plainest reading, which is also not "
+              f"Maxwellian: a2 = {_pm(o['a2_initial'], 2)}), scaled to T0 = "
+              f"{f1['input_temperature']}, zero total momentum; {k} independent seeds.")
+    temp = (f"The temperature is an input, not a result: collisions conserve energy, so the "
+            f"fitted T equals T0 in every snapshot of every seed (largest deviation "
+            f"{f1['max_abs_T_minus_input']:.0e}). Its error bar ± {fin['T_err']:.4f} is the "
+            "sampling error T√(2/(dN)) of a temperature estimated from N = 1500 independent "
+            "velocities — how well a heat bath's temperature could be read off one snapshot "
+            "— not a fluctuation of this run. At the study's T = 0.246 it is "
+            f"{f1['study']['sampling_error_at_study_T']:.4f}; the study quotes 0.246 ± 0.007. "
+            "Agreement of T with the study's number therefore shows nothing.")
+    shape = (f"What the figure can show is the shape of the distribution. After 500 "
+             f"collisions (c = {raw['c']:.2f} per particle, as the study ran it), over {k} "
+             f"seeds: χ²/ν = {_pm(o['reduced_chi2_500'])}, log10 KS p = "
+             f"{_pm(o['log10_ks_p_500'], 2)}, a2 = {_pm(o['a2_500'], 2)} — not yet "
+             "Maxwellian, which is what the study says of its own histogram. After "
+             f"{fin['c']:.0f} collisions per particle: χ²/ν = {_pm(o['reduced_chi2_final'])}, "
+             f"KS p = {_pm(o['ks_p_final'], 2)}, a2 = {_pm(o['a2_final'], 2)} (equilibrium "
+             f"{f1['a2_equilibrium']:+.4f}, one snapshot's SE {f1['a2_se']:.3f}). Thermalized "
+             f"by the study's own criterion (χ² p ≥ {f1['chi2_p_min']:g} held for "
+             f"{f1['hold']:g} collisions per particle) at c = "
+             f"{_pm(o['chi2_thermalization'])}, by the a2 band at c = "
+             f"{_pm(o['a2_band_thermalization'])} (both depend on N; see the thermalization "
+             "sections)." + (" Per collision the relaxation is the same as in the dense box; "
+                             "in time it takes longer, as the collision rate is lower."
+                             if gas else ""))
+    caption = ("Top: histograms of |v|² of the first seed on a log axis (a straight line is "
+               "Maxwell–Boltzmann in 2D) with the MB law at the input T (solid) and averaged "
+               "over each bin (dotted, what a bar should match): left after the study's 500 "
+               "collisions, right after 30 collisions per particle. Look at the left panel's "
+               "missing high-energy tail and flat top: the uniform start has not relaxed yet. "
+               "Bottom: the two detection criteria against collisions per particle, first "
+               "seed in colour, the other seeds grey — (a) the study's reduced χ², which "
+               "falls to ≈ 1 and stays below the p = 0.01 line, (b) a2, which enters its "
+               "finite-N band.")
+    return Section(title, [inputs, temp, shape], [path], _comparison_table(f1, f1["seeds"]),
+                   captions=[caption])
+
+
+def _sections(out: str, s: dict):
+    from .report import Section
+    from .study import BASE_SEED
+
     st = s["study"]
-    f1 = st["figure1"]
-    g1 = st["figure1_gas"]
-    raw, fin = f1["after_500_collisions"], f1["thermalized_snapshot"]
     sd = os.path.join(out, "study")
     f4 = st["figure4"]
     f5 = st["figure5"]
+    f24 = st["figures2to4"]
+    o24 = f24["over_seeds"]
+    k = len(f24["seeds"])
     n_eff = (0.247 / 0.082) ** 2          # 2D: T_err = T/√N  →  N = (T/T_err)²
     sections = [
-        Section("Figure 1: Maxwell–Boltzmann fit, 1500 disks in 50 × 50",
-                [f"Inputs: σ = 1 (the study gives no radius), so the box holds η = "
-                 f"{f1['packing_fraction']:.2f} — a dense fluid, not a dilute gas; velocity "
-                 "components uniform in a symmetric interval (the study says only \"random "
-                 "variables\"; we take the plainest reading, which is also not Maxwellian: "
-                 f"a2 = {f1['a2_initial']:+.2f}), scaled to T0 = {f1['input_temperature']}.",
-                 f"The temperature is an input, not a result: collisions conserve energy, so "
-                 f"the fitted T equals T0 in every snapshot (largest deviation "
-                 f"{f1['max_abs_T_minus_input']:.0e}). Its error bar ± {fin['T_err']:.4f} is "
-                 "the sampling error T√(2/(dN)) of a temperature estimated from N = 1500 "
-                 "independent velocities — how well a heat bath's temperature could be read "
-                 "off one snapshot — not a fluctuation of this run. At the study's T = 0.246 "
-                 f"it is {f1['study']['sampling_error_at_study_T']:.4f}; the study quotes "
-                 "0.246 ± 0.007. Agreement of T with the study's number therefore shows "
-                 "nothing.",
-                 "What the figure can show is the shape of the distribution. After 500 "
-                 f"collisions (c = {raw['c']:.2f} per particle, as the study ran it): "
-                 f"χ²/ν = {raw['reduced_chi2']:.2f} (p = {raw['p_value']:.2g}), KS p = "
-                 f"{raw['ks_p_value']:.2g}, a2 = {raw['a2']:+.3f} — not yet Maxwellian. "
-                 f"After {fin['c']:.0f} collisions per particle: χ²/ν = "
-                 f"{fin['reduced_chi2']:.2f} (p = {fin['p_value']:.2g}), KS p = "
-                 f"{fin['ks_p_value']:.2g}, a2 = {fin['a2']:+.3f} (equilibrium "
-                 f"{f1['a2_equilibrium']:+.4f} ± {f1['a2_se']:.3f}). Thermalized by the "
-                 f"study's own criterion (χ² p ≥ {f1['chi2_p_min']:g} for "
-                 f"{f1['hold']:g} collisions per particle) at c = "
-                 f"{f1['chi2_thermalization_collisions_per_particle']:.2f}, by the a2 band at "
-                 f"c = {f1['thermalization_collisions_per_particle']:.2f} (both depend on N; "
-                 "see the thermalization section)."],
-                [os.path.join(sd, "figure1_mb_1500_disks.png")]),
-        Section("Figure 1 at a gas-like packing fraction: 1500 disks in 108.5 × 108.5",
-                [f"The same run at η = {g1['packing_fraction']:.2f} (σ = 1), since the "
-                 "study's η = 0.47 is a dense fluid rather than a gas. Per collision the "
-                 "relaxation is the same: after 500 collisions χ²/ν = "
-                 f"{g1['after_500_collisions']['reduced_chi2']:.2f}, a2 = "
-                 f"{g1['after_500_collisions']['a2']:+.3f}; after "
-                 f"{g1['thermalized_snapshot']['c']:.0f} collisions per particle χ²/ν = "
-                 f"{g1['thermalized_snapshot']['reduced_chi2']:.2f}, KS p = "
-                 f"{g1['thermalized_snapshot']['ks_p_value']:.2g}; thermalized by the "
-                 f"χ² criterion at c = {g1['chi2_thermalization_collisions_per_particle']:.2f}, "
-                 f"by the a2 band at c = {g1['thermalization_collisions_per_particle']:.2f}. "
-                 "In time it takes longer, as the collision rate is lower."],
-                [os.path.join(sd, "figure1_mb_1500_disks_gas.png")]),
+        _figure1_section("Figure 1: Maxwell–Boltzmann fit, 1500 disks in 50 × 50",
+                         st["figure1"], os.path.join(sd, "figure1_mb_1500_disks.png"), False),
+        _figure1_section("Figure 1 at a gas-like packing fraction: 1500 disks in 108.5 × 108.5",
+                         st["figure1_gas"], os.path.join(sd, "figure1_mb_1500_disks_gas.png"),
+                         True),
         Section("Figures 2–4: single particle and cumulated histograms (64 disks, 20 × 20)",
-                ["η = 0.13 with σ = 1, same uniform start at T0 = 0.25 (so again T is an "
-                 "input). Figure 2: one particle's |v|² at 100 instants 100 collisions apart "
-                 "(≈ 3 collisions per particle), by ergodicity Maxwellian at the system "
-                 "temperature. Figure 3: all 64 disks, snapshots every 500 collisions "
-                 "(15.6 per particle, so the snapshots are nearly independent), cumulated; "
-                 "look at χ²/ν in each title. Figure 4: the histogram cumulated over 3500 "
-                 f"collisions (7 snapshots, {f4['n_samples']} velocities): T = "
-                 f"{_fmt_pm(f4['T'], f4['T_err'])}, χ²/ν = {f4['reduced_chi2']:.2f}, KS p = "
-                 f"{f4['ks_p_value']:.2g}. Our error assumes the {f4['n_samples']} pooled "
-                 "velocities independent. The study's 0.247 ± 0.082 is the sampling error of "
-                 f"only ≈ {n_eff:.0f} independent velocities (0.247·√(2/(2·9)) = 0.082); the "
-                 "study does not say how it was obtained, so the two errors are not "
-                 "comparable."],
+                ["The study's second system: 64 disks in 20 × 20, η = 0.13 with σ = 1, the same "
+                 f"uniform start at T0 = 0.25 (so again T is an input), {k} seeds. It asks "
+                 "whether time averages can stand in for the large system of Figure 1.",
+                 "Figure 2 (ergodicity): one particle's |v|² at 100 instants 100 collisions "
+                 "apart (≈ 3 collisions per particle, so nearly independent). Its histogram is "
+                 "Maxwellian at the system temperature: over the seeds the particle's own T = "
+                 f"{_pm(o24['single_particle_T'])} and χ²/ν = "
+                 f"{_pm(o24['single_particle_reduced_chi2'])}. Unlike T of the whole system "
+                 "this T is a genuine estimate; its run-to-run scatter "
+                 f"({o24['single_particle_T']['std']:.3f}) is to be set beside the error one "
+                 f"run claims ({st['figure2']['T_err']:.3f}).",
+                 "Figure 3 (space and time averages together): all 64 velocities in snapshots "
+                 "every 500 collisions (15.6 per particle apart, independent), pooled up to "
+                 "1500, 4000, 6500 and 9000 collisions. The study's point — that pooling "
+                 "reduces the bin-to-bin noise of a small system — shows as shrinking error "
+                 "bars; χ²/ν stays ≈ 1 at every checkpoint ("
+                 + ", ".join(_pm(o24[f"figure3_reduced_chi2_{500 * q}"])
+                             for q in (3, 8, 13, 18))
+                 + "), as it must for the right law: more data do not make a correct fit "
+                 "better in χ²/ν, they make a wrong one fail.",
+                 "Figure 4: the histogram pooled over 3500 collisions (7 snapshots, "
+                 f"{f4['n_samples']} velocities): T = {_fmt_pm(f4['T'], f4['T_err'])} — the "
+                 f"input again — χ²/ν = {_pm(o24['figure4_reduced_chi2'])} over the seeds. Our "
+                 f"error assumes the {f4['n_samples']} pooled velocities independent. The "
+                 "study's 0.247 ± 0.082 is the sampling error of only ≈ "
+                 f"{n_eff:.0f} independent velocities (0.247·√(2/(2·9)) = 0.082); the study "
+                 "does not say how it was obtained, so the two errors are not comparable."],
                 [os.path.join(sd, f) for f in ("figure2_single_particle.png",
                                                "figure3_cumulated.png",
-                                               "figure4_cumulated_3500.png")]),
+                                               "figure4_cumulated_3500.png")],
+                _comparison_table(f24, f24["seeds"]),
+                captions=[
+                    "Figure 2: one particle's |v|² (left) and speed (right) at 100 instants, "
+                    "first seed, with the MB law at the system temperature. Look at the "
+                    "tests in the legend: a single particle followed in time is Maxwellian "
+                    "(ergodicity); with 100 values the histogram is coarse.",
+                    "Figure 3: the pooled histograms after 1500, 4000, 6500 and 9000 "
+                    "collisions (first seed, log axis), 2 × 2 so that they read at page "
+                    "width. The dotted steps are the MB law averaged over each bin — the "
+                    "first bin is wide and the density falls steeply across it, so the bar "
+                    "sits below the curve at |v|² = 0 without any misfit. Look at the error "
+                    "bars shrinking from panel to panel while χ²/ν stays ≈ 1.",
+                    "Figure 4: the histogram after 3500 collisions on linear and log axes "
+                    "with its MB fit, as in the study. Look at the tail on the log axis: it "
+                    "follows the straight line to the last occupied bins."]),
         Section("Figure 5: sub-box number fluctuations and the compressibility (60 disks, "
                 "20 × 20)",
-                [f"η = {f5['packing_fraction']:.3f} with σ = 1. Sub-boxes of side ℓ = "
+                [f"η = {f5['packing_fraction']:.3f} with σ = 1, {len(f5['seeds'])} seeds; "
+                 f"curves are means over the seeds with their SE. Sub-boxes of side ℓ = "
                  f"{f5['sides'][0]:g}…{f5['sides'][-1]:g}, i.e. volume fractions f = ℓ²/L² up "
                  f"to {f5['fraction'][-1]:.2f} (top axis; f ≤ {f5['max_fraction']:g}: beyond "
                  "that a sub-box and its complement fluctuate together in the closed box). "
@@ -197,15 +262,26 @@ def _sections(out: str, s: dict):
                  "nothing by itself; it falls with ℓ as the study says. Middle: the "
                  "normalised std/mean against the ideal gas and the fluid.",
                  "Right, the physics the study was after: var(N_ℓ)/⟨N_ℓ⟩/(1 − f) from a 4 × 4 "
-                 "grid of sub-box centres, extrapolated linearly in 1/ℓ → 0 (ℓ ≥ "
-                 f"{f5['min_fit_side']:g}; errors by block jackknife, which also carries the "
-                 "correlation of nested sub-boxes measured on the same instants): "
-                 f"S(0) = {_fmt_pm(f5['S0_extrapolated'], f5['S0_extrapolated_err'])} against "
-                 f"{f5['S0_theory']:.4f} from the Henderson equation of state "
-                 f"({100 * f5['S0_deviation']:+.0f} ± {100 * f5['S0_deviation_err']:.0f}%; an "
-                 "ideal gas would give 1). With only 60 disks in a 20σ box the fit has a short "
-                 "lever arm and finite-N corrections of a few %."],
-                [os.path.join(sd, "figure5_subbox_fluctuations.png")]),
+                 "grid of sub-box centres, extrapolated linearly in 1/ℓ → 0 for each seed "
+                 f"(ℓ ≥ {f5['min_fit_side']:g}): S(0) = {_pm(f5['S0_over_seeds'])} (mean ± SE "
+                 f"of the seeds) against {f5['S0_theory']:.4f} from the Henderson equation "
+                 f"of state ({100 * f5['S0_deviation']:+.0f} ± "
+                 f"{100 * f5['S0_deviation_err']:.0f}%; an ideal gas would give 1). One run's "
+                 "block-jackknife error (which carries the correlation of nested sub-boxes "
+                 f"measured on the same instants) is {f5['S0_jackknife_err_over_seeds']['mean']:.3f} "
+                 f"on average, beside a run-to-run scatter of {f5['S0_over_seeds']['std']:.3f}. "
+                 "With only 60 disks in a 20σ box the fit has a short lever arm and finite-N "
+                 "corrections of a few %."],
+                [os.path.join(sd, "figure5_subbox_fluctuations.png")],
+                _comparison_table(f5, f5["seeds"]),
+                captions=[
+                    "Left: the study's eq. (5) against the sub-box side (seed mean ± SE, "
+                    "single seeds grey). Middle: the normalised std/mean with the ideal gas "
+                    "(dotted) and the fluid's S(0) (dashed); look at the data following the "
+                    "dashed line — the fluctuations are below the ideal gas's because hard "
+                    "disks are less compressible. Right: var/⟨N⟩/(1 − f) against 1/ℓ, the fit "
+                    "of each seed (grey) and the mean intercept (red diamond) against the "
+                    "Henderson S(0) (dashed); open points are not fitted."]),
     ]
     th = s["thermalization"]
     rows = [[eta, _fmt_pm(r, re), _fmt_pm(a, ae), _fmt_pm(c, ce), _fmt_pm(q, qe)]
@@ -236,10 +312,21 @@ def _sections(out: str, s: dict):
          "their value is not a property of the gas. In time units they fall with η as the "
          "collision rate grows (column t_th/t_E: time over the Enskog mean free time)."],
         [os.path.join(out, "thermalization_vs_packing_fraction.png")],
-        {"columns": ["η", f"(c) λ per collision per particle, N = {th['rate_n']}",
-                     f"(a) χ² c_th, N = {th['n']}", f"(b) a2-band c_th, N = {th['n']}",
-                     "(b) t_th / t_Enskog (dimensionless)"],
-         "rows": rows}))
+        {"columns": ["η", f"(c) λ [per collision per particle], N = {th['rate_n']}",
+                     f"(a) χ² c_th [collisions per particle], N = {th['n']}",
+                     f"(b) a2-band c_th [collisions per particle], N = {th['n']}",
+                     "(b) t_th / t_Enskog [dimensionless]"],
+         "rows": rows,
+         "caption": "(a), (b): mean ± standard error over the seeds; (c): jackknife error "
+                    f"over the seeds (all derived from base seed {BASE_SEED}); c_th counts "
+                    "collisions per particle c = 2C/N."},
+        captions=[
+            f"Left, the headline: the a2 relaxation rate λ per collision per particle against "
+            f"η (N = {th['rate_n']}, error bars over {len(th['rate_seeds'])} seeds) with the "
+            "linearised-Boltzmann value (dashed). Look at the points lying on the line at "
+            f"every η. Right: the two detection times (a) and (b) at N = {th['n']} "
+            f"({len(th['seeds'])} seeds) in collisions per particle, and (b) in Enskog mean "
+            "free times; look at how flat they are in η — but their level is set by N."]))
     sc = th["scaling"]
     sc_rows = [[n, _fmt_pm(a, ae), _fmt_pm(b, be), _fmt_pm(r, re), k] for n, a, ae, b, be, r, re, k
                in zip(sc["n_values"], sc["chi2_collisions"], sc["chi2_collisions_err"],
@@ -254,7 +341,17 @@ def _sections(out: str, s: dict):
          "(±0.375) nearly contains the starting a2 = −0.5. The rate (c) stays at the "
          "linearised-Boltzmann value at every N."],
         [os.path.join(out, "thermalization_vs_n.png")],
-        {"columns": ["N", "(a) χ² c_th", "(b) a2-band c_th", "(c) λ", "runs for λ"],
-         "rows": sc_rows}))
+        {"columns": ["N", "(a) χ² c_th [collisions per particle]",
+                     "(b) a2-band c_th [collisions per particle]",
+                     "(c) λ [per collision per particle]", "runs for λ"],
+         "rows": sc_rows,
+         "caption": f"Mean ± standard error over {len(sc['seeds'])} seeds for (a), (b) and "
+                    "over the runs for (c)."},
+        captions=[
+            f"Finite-size scaling at η = {sc['packing_fraction']:g}. Left: the detection "
+            "times (a) and (b) against N on a log axis; look at the steady rise, roughly "
+            "linear in ln N — the study's N = 64 thermalizes 'faster' only because its test "
+            "sees less. Right: the rate λ against N with the linearised-Boltzmann line; "
+            "look at it staying on the line: the property of the gas."]))
     sections.extend(Section(**sec) for sec in s["cooling"]["sections"])
     return sections

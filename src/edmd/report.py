@@ -16,13 +16,22 @@ from .io.files import atomic_write_text
 
 @dataclass
 class Section:
-    """One part of the report: a heading, paragraphs, figures (file paths) and a table."""
+    """One part of the report: a heading, paragraphs, figures (file paths) and a table.
+
+    ``captions[i]`` is the caption of ``figures[i]`` (what it shows, what to look at); a
+    figure without one is captioned with its file name. ``table`` may carry a "caption"."""
 
     title: str
     text: list[str] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)
-    table: dict | None = None          # {"columns": [...], "rows": [[...], ...]}
+    table: dict | None = None          # {"columns": [...], "rows": [[...], ...], "caption": ...}
     videos: list[str] = field(default_factory=list)
+    captions: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        if len(self.captions) > len(self.figures):
+            raise ValueError(f"{len(self.captions)} captions for {len(self.figures)} figures "
+                             f"in section {self.title!r}")
 
 
 _STYLE = """
@@ -34,6 +43,9 @@ img, video { max-width: 100%; height: auto; border: 1px solid #ccc; }
 table { border-collapse: collapse; margin: 0.8rem 0; }
 td, th { border: 1px solid #bbb; padding: 0.25rem 0.6rem; text-align: right; }
 th { background: #eef; } code { background: #f4f4f4; padding: 0 0.2rem; }
+td:first-child { text-align: left; } caption { caption-side: top; text-align: left;
+       font-style: italic; padding: 0.2rem 0; }
+figcaption { font-size: 0.9rem; color: #444; max-width: 60rem; }
 """
 
 
@@ -64,14 +76,17 @@ def render(title: str, sections: list[Section], intro: str = "",
         out.append(f"<h2>{html.escape(s.title)}</h2>")
         out.extend(f"<p>{html.escape(t)}</p>" for t in s.text)
         if s.table:
-            out.append("<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>"
+            cap = s.table.get("caption")
+            out.append("<table>" + (f"<caption>{html.escape(cap)}</caption>" if cap else "")
+                       + "<tr>" + "".join(f"<th>{html.escape(str(c))}</th>"
                                                for c in s.table["columns"]) + "</tr>")
             for row in s.table["rows"]:
                 out.append("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>")
             out.append("</table>")
-        for fig in s.figures:
-            cap = html.escape(os.path.splitext(os.path.basename(fig))[0].replace("_", " "))
-            out.append(f'<figure><img src="{_data_uri(fig)}" alt="{cap}">'
+        for i, fig in enumerate(s.figures):
+            name = html.escape(os.path.splitext(os.path.basename(fig))[0].replace("_", " "))
+            cap = html.escape(s.captions[i]) if i < len(s.captions) and s.captions[i] else name
+            out.append(f'<figure><img src="{_data_uri(fig)}" alt="{name}">'
                        f"<figcaption>{cap}</figcaption></figure>")
         for vid in s.videos:
             if vid.endswith(".gif"):

@@ -748,7 +748,8 @@ class ThermalizationStudy(Result):
             raise InvalidParameterError("no rate: run thermalization_study with rate_n")
         eta = self.packing_fractions
         ax.errorbar(eta, self.rate, self.rate_err, fmt="D-", color="C2", capsize=3,
-                    label=f"fitted λ (N = {self.rate_n}, {len(self.rate_seeds)} seeds)")
+                    label=f"fitted λ, N = {self.rate_n}; error bars: jackknife over "
+                          f"{len(self.rate_seeds)} seeds")
         ax.axhline(self.theory_rate, color="k", ls="--", lw=1,
                    label=f"linearised Boltzmann {self.theory_rate:.3f}")
         ax.set_xlabel("packing fraction η")

@@ -290,13 +290,25 @@ class MaxwellBoltzmannFit(Result):
         """The fitted MB density of the histogrammed quantity at x."""
         return _pdf(self.quantity, x, self.temperature, self.mass, self.dim)
 
+    def bin_average(self) -> np.ndarray:
+        """The fitted MB density averaged over each (closed) bin, (F(b) − F(a))/(b − a): what
+        :attr:`density` estimates (unlike :attr:`expected`, whose outermost bins hold the
+        open tails)."""
+        cdf = _cdf(self.quantity, self.edges, self.temperature, self.mass, self.dim)
+        return np.diff(cdf) / np.diff(self.edges)
+
     def label(self) -> str:
         return (f"T = {self.temperature:.4g} ± {self.temperature_err:.2g}, "
                 f"χ²/ν = {self.chi2:.1f}/{self.dof} = {self.reduced_chi2:.2f}")
 
     def plot(self, ax=None, *, logy: bool = False, show_errors: bool = True, color="C0",
-             label: str | None = None):
-        """Histogram (probability density, Poisson error bars) with the fitted MB density."""
+             label: str | None = None, show_bin_average: bool = True):
+        """Histogram (probability density, Poisson error bars) with the fitted MB density.
+
+        ``show_bin_average``: also draw the MB law averaged over each bin (expected counts /
+        (n_values × width), dotted steps) — what a bar should match. In 2D p(|v|²) falls
+        exponentially, so a wide first bin sits well below the curve at its left edge
+        without any misfit."""
         ax = self._axes(ax)
         w = np.diff(self.edges)
         dens = self.density
@@ -314,6 +326,9 @@ class MaxwellBoltzmannFit(Result):
         x = np.linspace(lo, self.edges[-1], 400)
         ax.plot(x, self.pdf(x), "k-", lw=1.5, label=f"{self.dim}D Maxwell–Boltzmann\n"
                 + self.label() + f"\nKS p = {self.ks_p_value:.2g}")
+        if show_bin_average:
+            ax.stairs(self.bin_average(), self.edges, color="k", ls=":", lw=1.0,
+                      label="MB averaged over each bin")
         if logy:
             ax.set_yscale("log")
             pos = dens[dens > 0]
