@@ -3,8 +3,9 @@ Sonine coefficient a2 and the end of the homogeneous cooling state by clustering
 
 :func:`cooling_figures` writes PNG figures into a directory and returns their numbers:
 
-* haff.png         T(t) of a dilute gas (η = 0.02, ε = 0.9, L = 150σ ≤ L_c/2) with the fitted
-                   Haff law T0/(1 + t/t0)² and the theory line (t0 from Enskog ω_E and DSMC a2);
+* haff.png         T(t) of 10^4 disks (η = 0.00125, ε = 0.9, L = 2507σ ≈ L_c/2) with the
+                   fitted Haff law T0/(1 + t/t0)² and the theory line (t0 from Enskog ω_E and
+                   DSMC a2), and below it the residuals T/T_Haff against c;
 * t_vs_c.png       T against collisions per particle c, against exp[−(1 − ε²)c/d] and DSMC;
 * a2.png           a2 in the HCS (η = 0.01, N = 1000, ε = 0.9) against the DSMC value −0.0309
                    (finite-N offset −2/(d(N−1)+2) subtracted);

@@ -1,9 +1,11 @@
 """The demo study behind ``edmd demo``: the original study reproduced, then the cooling gas.
 
-It writes into one directory: the study's Figures 1–5 (``edmd.study``), the thermalization time
-against packing fraction, the freely cooling gas (Haff's law with its kinetic-theory line, the
-cooling rate per collision, a2 against DSMC, and — unless ``quick`` — a clustering snapshot of a
-large box), ``summary.json`` with every number, and ``report.html`` (self-contained).
+It writes into one directory: the study's Figures 1–5 (``edmd.study``, 5 seeds derived from
+one base seed, mean ± SE beside the study's numbers), the thermalization rate and times
+against packing fraction and against N, the freely cooling gas (Haff's law for 10^4 disks with
+its kinetic-theory line and the residuals T/T_Haff, the cooling rate per collision, a2 against
+DSMC, and a clustering snapshot — of 127,000 disks, or 5100 with ``quick``), ``summary.json``
+with every number, and ``report.html`` (self-contained, a caption per figure).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import time
 
 #: Wall time in seconds of one ``edmd demo`` (full) and ``edmd demo --quick``, compiled engine
 #: cached, measured on the project's shared 2-core machine (README and report quote it).
-MEASURED_SECONDS = {"full": 120, "quick": 25}
+MEASURED_SECONDS = {"full": 55, "quick": 25}
 
 
 def _thermalization_figure(out: str, quick: bool, log) -> dict:
@@ -76,7 +78,7 @@ def run_demo(out: str = "edmd-demo", quick: bool = False, log=print) -> str:
     """Run the demo study into ``out`` and return the path of its HTML report.
 
     Run time (:data:`MEASURED_SECONDS`, wall clock, engine already compiled; the first run
-    compiles for about 25 s more): about 120 s for the default and 25 s with ``quick``
+    compiles for about 25 s more): about 55 s for the default and 25 s with ``quick``
     (smaller systems, fewer seeds, no large clustering run), measured on the project's shared
     2-core machine. The report states its own run's time beside this reference.
     """
