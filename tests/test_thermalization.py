@@ -300,3 +300,37 @@ def test_thermalization_scaling_detection_times_grow_rate_does_not():
     fig, (ax, ax2) = plt.subplots(1, 2)
     assert r.plot(ax, ax2) is ax
     plt.close(fig)
+
+
+def test_detection_time_slope_known_answers():
+    from edmd.analysis.thermalization import detection_time_slope
+
+    n = np.array([64, 300, 1000, 3000, 10_000])
+    # exact c_th = 2 + 1.25 ln N: slope and intercept back, χ² = 0; N = 64 left out by n_min
+    y = 2 + 1.25 * np.log(n)
+    r = detection_time_slope(n, y, np.full(5, 0.3), rate=0.4, rate_err=0.02)
+    assert r.slope == pytest.approx(1.25, rel=1e-12) and r.intercept == pytest.approx(2.0)
+    assert r.chi2 == pytest.approx(0.0, abs=1e-18) and r.dof == 2
+    assert r.used.tolist() == [False, True, True, True, True]
+    assert r.expected_slope == pytest.approx(1.25) and r.expected_slope_err == pytest.approx(
+        0.5 * 0.02 / 0.16)
+    assert r.deviation_sigma == pytest.approx(0.0, abs=1e-9)
+    # slope error of a weighted straight line, by hand: √(Σw / det)
+    x = np.log(n[1:])
+    w = np.full(4, 1 / 0.09)
+    det = w.sum() * (w * x * x).sum() - (w * x).sum() ** 2
+    assert r.slope_err == pytest.approx(math.sqrt(w.sum() / det))
+    # noisy data around a slope of 1.25 are told apart from the linearised 1/(2·0.5) = 1
+    rng = np.random.default_rng(3)
+    hits = 0
+    for _ in range(200):
+        rr = detection_time_slope(n, y + rng.normal(scale=0.3, size=5), np.full(5, 0.3),
+                                  rate=0.5)
+        hits += abs(rr.slope - 1.25) < 2 * rr.slope_err
+        assert rr.expected_slope == pytest.approx(1.0)
+    assert 0.88 < hits / 200 < 0.99          # 2σ coverage ≈ 95% (χ²-scaled errors)
+    # points without an error (all seeds equal) are not fitted; too few points refused
+    r0 = detection_time_slope(n, y, np.array([0.3, 0.0, 0.3, 0.3, 0.3]), n_min=0)
+    assert r0.used.tolist() == [True, False, True, True, True]
+    with pytest.raises(Exception):
+        detection_time_slope(n[:2], y[:2], [0.3, 0.3])

@@ -23,7 +23,9 @@ MEASURED_SECONDS = {"full": 55, "quick": 25}
 def _thermalization_figure(out: str, quick: bool, log) -> dict:
     import matplotlib.pyplot as plt
 
-    from .analysis.thermalization import thermalization_scaling, thermalization_study
+    from .analysis.thermalization import (a2_relaxation_runs, detection_time_slope,
+                                          thermalization_scaling, thermalization_study)
+    from .errors import InvalidParameterError
 
     etas = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6] if not quick else [0.05, 0.2, 0.4]
     n = 1000 if not quick else 400
@@ -42,15 +44,32 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
     res.plot(ax2)
     fig.savefig(os.path.join(out, "thermalization_vs_packing_fraction.png"), dpi=110)
     plt.close(fig)
-    ns = [64, 300, 1000, 10_000] if not quick else [64, 1000]
+    ns = [64, 300, 1000, 10_000] if not quick else [64, 300, 1000]
     sc_seeds = derived_seeds(n=5 if not quick else 2)
     log(f"thermalization against N at η = 0.2: N = {ns}, {len(sc_seeds)} seeds")
     sc = thermalization_scaling(ns, 0.2, sc_seeds, duration=20.0, sample_every=0.5,
                                 rate_particles=50_000 if not quick else 8000)
+    # the ln N slope of the detection times against 1/(2λ), λ the effective rate of the same
+    # (equal-speed) start, measured at the largest N
+    eff = a2_relaxation_runs(ns[-1], 2, 0.2, derived_seeds(n=4), start="equal_speed")
+    slopes = {}
+    for key, y, e in (("chi2", sc.chi2_collisions, sc.chi2_collisions_err),
+                      ("a2_band", sc.a2_band_collisions, sc.a2_band_collisions_err)):
+        try:
+            slopes[key] = detection_time_slope(sc.n_values, y, e, rate=eff.rate,
+                                               rate_err=eff.rate_err)
+        except InvalidParameterError:      # too few sizes with errors (quick, few seeds)
+            slopes[key] = None
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     sc.plot(ax1, ax2)
+    for key, color, label in (("chi2", "C0", "(a) fit"), ("a2_band", "C1", "(b) fit")):
+        if slopes[key] is not None:
+            slopes[key].plot(ax1, color=color, label=label)
     fig.savefig(os.path.join(out, "thermalization_vs_n.png"), dpi=110)
     plt.close(fig)
+    log(f"  effective rate of the equal-speed start λ = {eff.rate:.3f} ± {eff.rate_err:.3f}; "
+        + "; ".join(f"{k} slope {v.slope:.2f} ± {v.slope_err:.2f} per ln N"
+                    for k, v in slopes.items() if v is not None))
     return {"packing_fractions": etas, "n": n, "seeds": seeds,
             "rate_n": rate_n, "rate_seeds": rate_seeds,
             "rate": res.rate.tolist(), "rate_err": res.rate_err.tolist(),
@@ -71,7 +90,18 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
                         "chi2_collisions_err": sc.chi2_collisions_err.tolist(),
                         "a2_band_collisions": sc.a2_band_collisions.tolist(),
                         "a2_band_collisions_err": sc.a2_band_collisions_err.tolist(),
-                        "rate": sc.rate.tolist(), "rate_err": sc.rate_err.tolist()}}
+                        "rate": sc.rate.tolist(), "rate_err": sc.rate_err.tolist(),
+                        "effective_rate_equal_speed": eff.rate,
+                        "effective_rate_equal_speed_err": eff.rate_err,
+                        "effective_rate_n": int(ns[-1]), "effective_rate_runs": eff.n_runs,
+                        "ln_n_slope": {k: (None if v is None else
+                                           {"slope": v.slope, "slope_err": v.slope_err,
+                                            "expected": v.expected_slope,
+                                            "expected_err": v.expected_slope_err,
+                                            "deviation_sigma": v.deviation_sigma,
+                                            "n_min": float(v.n_values[v.used].min()),
+                                            "chi2": v.chi2, "dof": v.dof})
+                                       for k, v in slopes.items()}}}
 
 
 def run_demo(out: str = "edmd-demo", quick: bool = False, log=print) -> str:
@@ -186,6 +216,27 @@ def _figure1_section(title: str, f1: dict, path: str, gas: bool):
                "finite-N band.")
     return Section(title, [inputs, temp, shape], [path], _comparison_table(f1, f1["seeds"]),
                    captions=[caption])
+
+
+def _slope_text(sc: dict) -> str:
+    """The ln N slopes of the detection times against 1/(2λ_eff), as a sentence."""
+    sl = sc.get("ln_n_slope", {})
+    fits = [(name, sl.get(k)) for k, name in (("chi2", "(a)"), ("a2_band", "(b)"))]
+    fits = [(name, v) for name, v in fits if v is not None]
+    if not fits:
+        return "Too few sizes with errors to fit the ln N slope in this run."
+    lam, lam_e = sc["effective_rate_equal_speed"], sc["effective_rate_equal_speed_err"]
+    exp, exp_e = fits[0][1]["expected"], fits[0][1]["expected_err"]
+    parts = [f"{name} {v['slope']:.2f} ± {v['slope_err']:.2f} ({v['deviation_sigma']:+.1f} σ)"
+             for name, v in fits]
+    return ("How fast they grow is itself a prediction: a criterion met when a2 − a2_N ≈ "
+            "A e^(−λc) falls below a fixed number of standard errors ∝ 1/√N is met at "
+            "c_th = const + ln N/(2λ), with λ the rate of the start actually used — for the "
+            "equal-speed start the effective rate of the nonlinear relaxation, λ = "
+            f"{lam:.3f} ± {lam_e:.3f} (N = {sc['effective_rate_n']}, "
+            f"{sc['effective_rate_runs']} seeds, c ∈ [4, 12]), so 1/(2λ) = {exp:.2f} ± "
+            f"{exp_e:.2f} collisions per particle per e-fold of N. Fitted over N ≥ "
+            f"{fits[0][1]['n_min']:.0f} (dotted lines): " + ", ".join(parts) + ".")
 
 
 def _sections(out: str, s: dict):
@@ -339,9 +390,9 @@ def _sections(out: str, s: dict):
         [f"The same three measures for N = {', '.join(str(n) for n in sc['n_values'])} "
          f"({len(sc['seeds'])} seeds for (a) and (b); for (c) as many runs as make 50,000 "
          "particles in all). The a2 band narrows as 1/√N and the χ² test gains power with "
-         "N, so both times grow roughly like ln N; at the study's N = 64 the 3-SE band "
+         "N, so both times grow like ln N; at the study's N = 64 the 3-SE band "
          "(±0.375) nearly contains the starting a2 = −0.5. The rate (c) stays at the "
-         "linearised-Boltzmann value at every N."],
+         "linearised-Boltzmann value at every N.", _slope_text(sc)],
         [os.path.join(out, "thermalization_vs_n.png")],
         {"columns": ["N", "(a) χ² c_th [collisions per particle]",
                      "(b) a2-band c_th [collisions per particle]",
@@ -351,9 +402,10 @@ def _sections(out: str, s: dict):
                     "over the runs for (c)."},
         captions=[
             f"Finite-size scaling at η = {sc['packing_fraction']:g}. Left: the detection "
-            "times (a) and (b) against N on a log axis; look at the steady rise, roughly "
-            "linear in ln N — the study's N = 64 thermalizes 'faster' only because its test "
-            "sees less. Right: the rate λ against N with the linearised-Boltzmann line; "
-            "look at it staying on the line: the property of the gas."]))
+            "times (a) and (b) against N on a log axis with their fits const + b ln N "
+            "(dotted) against b = 1/(2λ) of the start; look at the steady rise — the study's "
+            "N = 64 thermalizes 'faster' only because its test sees less. Right: the rate "
+            "λ against N with the linearised-Boltzmann line; look at it staying on the "
+            "line: the property of the gas."]))
     sections.extend(Section(**sec) for sec in s["cooling"]["sections"])
     return sections

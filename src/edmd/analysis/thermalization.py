@@ -58,6 +58,7 @@ __all__ = [
     "A2RelaxationRate", "a2_relaxation_fit", "DEFAULT_FIT_WINDOW", "sonine_velocities",
     "a2_relaxation_runs", "ThermalizationScaling", "thermalization_scaling",
     "ThermalizationStudy", "thermalization_study", "run_relaxation",
+    "DetectionTimeSlope", "detection_time_slope",
 ]
 
 #: Per-snapshot standard error of a2 is A2_SE_COEFFICIENT[d] / √N (VALIDATION.md §2).
@@ -1086,3 +1087,101 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
         rate=rate, rate_err=rate_err, rate_runs=runs,
         theory_rate=float(theory.a2_relaxation_rate(dim)), p_min=float(p_min),
         band=float(band), hold=hold)
+
+
+@dataclasses.dataclass
+class DetectionTimeSlope(Result):
+    """c_th = a + b ln N fitted to detection times against N (see :func:`detection_time_slope`).
+
+    Fields
+    ------
+    slope, slope_err : b, collisions per particle per e-fold of N; intercept, intercept_err : a.
+    chi2, dof : of the weighted fit; errors are scaled by √(χ²/dof) when that exceeds 1.
+    n_values, values, errors, used : the points and which of them entered the fit.
+    expected_slope, expected_slope_err : 1/(2λ) for the given relaxation rate λ (± its
+        propagated error), None without a rate; deviation_sigma : (b − 1/(2λ)) over the
+        combined error.
+    """
+
+    slope: float
+    slope_err: float
+    intercept: float
+    intercept_err: float
+    chi2: float
+    dof: int
+    n_values: np.ndarray
+    values: np.ndarray
+    errors: np.ndarray
+    used: np.ndarray
+    expected_slope: float | None = None
+    expected_slope_err: float | None = None
+    deviation_sigma: float | None = None
+
+    def predict(self, n):
+        """a + b ln N."""
+        return self.intercept + self.slope * np.log(np.asarray(n, dtype=float))
+
+    def plot(self, ax=None, color="C0", label: str = "fit"):
+        """The fit line over the fitted range on a log-N axis (points are drawn by the caller
+        or :meth:`ThermalizationScaling.plot`)."""
+        ax = self._axes(ax)
+        nn = np.geomspace(self.n_values[self.used].min(), self.n_values[self.used].max(), 50)
+        txt = f"{label}: {self.slope:.2f} ± {self.slope_err:.2f} ln N"
+        if self.expected_slope is not None:
+            txt += f" (1/(2λ) = {self.expected_slope:.2f})"
+        ax.plot(nn, self.predict(nn), ":", color=color, lw=1.2, label=txt)
+        ax.set_xscale("log")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def detection_time_slope(n_values, c_th, c_th_err, *, n_min: float = 100,
+                         rate: float | None = None,
+                         rate_err: float | None = None) -> DetectionTimeSlope:
+    """Fit c_th = a + b ln N to thermalization (detection) times against N.
+
+    Why ln N: a criterion that declares equilibrium once the deviation a2 − a2_N ≈ A e^(−λc)
+    falls below a fixed number k of standard errors A_d/√N is met at
+    c_th = [ln(A √N / (k A_d))]/λ, so b = 1/(2λ) per e-fold of N, with λ the relaxation rate
+    of the start used (for the equal-speed start the slower effective rate of the nonlinear
+    relaxation, ≈ 0.40 in 2D, not the linearised 1/2: :func:`a2_relaxation_fit`). The χ² test
+    detects a deviation once N a2² exceeds a fixed level, which gives the same slope.
+
+    Points with N < ``n_min`` (default 100: at N = 64 the 3-SE band ±0.375 holds the
+    equal-speed a2 = −0.5 within a collision per particle, so the criterion sits at the
+    sampling resolution) and points without a finite positive error are left out; weights
+    1/err². ``rate`` (± ``rate_err``), per collision per particle, gives the expected slope.
+    """
+    n = np.asarray(n_values, dtype=float)
+    y = np.asarray(c_th, dtype=float)
+    e = np.asarray(c_th_err, dtype=float)
+    if not (n.shape == y.shape == e.shape) or n.ndim != 1:
+        raise InvalidParameterError("n_values, c_th and c_th_err must be 1-D of the same length")
+    used = (n >= n_min) & np.isfinite(y) & np.isfinite(e) & (e > 0)
+    if used.sum() < 2:
+        raise InvalidParameterError(
+            f"need at least two sizes N >= {n_min} with finite positive errors to fit")
+    x = np.log(n[used])
+    w = 1.0 / e[used] ** 2
+    sw, sx, sy = w.sum(), (w * x).sum(), (w * y[used]).sum()
+    sxx, sxy = (w * x * x).sum(), (w * x * y[used]).sum()
+    det = sw * sxx - sx * sx
+    b = (sw * sxy - sx * sy) / det
+    a = (sxx * sy - sx * sxy) / det
+    chi2 = float(np.sum(w * (y[used] - a - b * x) ** 2))
+    dof = int(used.sum() - 2)
+    scale = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
+    b_err = math.sqrt(sw / det) * scale
+    a_err = math.sqrt(sxx / det) * scale
+    out = DetectionTimeSlope(slope=float(b), slope_err=float(b_err), intercept=float(a),
+                             intercept_err=float(a_err), chi2=chi2, dof=dof, n_values=n,
+                             values=y, errors=e, used=used)
+    if rate is not None:
+        if not rate > 0:
+            raise InvalidParameterError(f"rate must be positive, got {rate!r}")
+        out.expected_slope = 0.5 / float(rate)
+        out.expected_slope_err = (0.5 * float(rate_err) / float(rate) ** 2
+                                  if rate_err is not None else 0.0)
+        tot = math.hypot(b_err, out.expected_slope_err)
+        out.deviation_sigma = float((b - out.expected_slope) / tot) if tot > 0 else math.nan
+    return out
