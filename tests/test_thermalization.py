@@ -334,3 +334,18 @@ def test_detection_time_slope_known_answers():
     assert r0.used.tolist() == [True, False, True, True, True]
     with pytest.raises(Exception):
         detection_time_slope(n[:2], y[:2], [0.3, 0.3])
+
+
+def test_thermalization_scaling_takes_its_rate_seeds_from_the_caller():
+    from edmd.analysis.thermalization import thermalization_scaling
+    from edmd.errors import InvalidParameterError
+
+    kw = dict(duration=6.0, sample_every=0.5, rate_particles=640)      # 10 runs at N = 64
+    default = thermalization_scaling([64], 0.2, [1], **kw)
+    same = thermalization_scaling([64], 0.2, [1], rate_seeds=range(1000, 1012), **kw)
+    other = thermalization_scaling([64], 0.2, [1], rate_seeds=range(5000, 5010), **kw)
+    assert list(default.rate_runs) == [10]
+    assert same.rate[0] == default.rate[0]            # the first 10 of the given seeds
+    assert other.rate[0] != default.rate[0]
+    with pytest.raises(InvalidParameterError, match="needs 10"):
+        thermalization_scaling([64], 0.2, [1], rate_seeds=[1, 2, 3], **kw)

@@ -241,6 +241,22 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
             "t_departure": dep.t_departure, "T_final": float(run.T[-1])}
 
 
+#: Uncertainty of the DSMC a2 targets (VALIDATION.md §3: "dilute, ±0.003 plus statistics").
+DSMC_A2_UNCERTAINTY = 0.003
+
+
+def _rate_comparison(haff: dict) -> str:
+    """The measured cooling rate per collision against DSMC, in this run's SE and combined
+    with the DSMC value's own uncertainty. −d ln T/dc = ζ/ω = (1 − ε²)/d (1 + 3a2/16)/(1 − a2/16
+    − a3/64) (VALIDATION.md §3's ζ and ω), so δrate ≈ (1 − ε²)/d · δa2/4."""
+    dev = haff["rate"] - haff["rate_dsmc"]
+    dsmc_err = haff["rate_theory"] * DSMC_A2_UNCERTAINTY / 4
+    tot = math.hypot(haff["rate_err"], dsmc_err)
+    return (f"{100 * dev / haff['rate_dsmc']:+.2f}% from DSMC, {dev / haff['rate_err']:+.1f} "
+            f"SE of this run; the DSMC value's own uncertainty (a2 ± {DSMC_A2_UNCERTAINTY}) is "
+            f"≈ ±{dsmc_err:.5f} in the rate, {dev / tot:+.1f} σ combined")
+
+
 def cooling_figures(out, quick=False, seed=1, log=print) -> dict:
     """Run the three cooling studies into ``out``; return their numbers and report sections."""
     os.makedirs(out, exist_ok=True)
@@ -262,8 +278,9 @@ def cooling_figures(out, quick=False, seed=1, log=print) -> dict:
                   f"{haff['t0']:.1f} ± {haff['t0_err']:.1f} (from c = 5 on, T0 fitted too); "
                   f"kinetic theory (Enskog collision rate, DSMC a2) t0 = "
                   f"{haff['t0_theory']:.1f}. Per collision: −d ln T/dc = "
-                  f"{haff['rate']:.4f} ± {haff['rate_err']:.4f} against (1 − ε²)/d = "
-                  f"{haff['rate_theory']:.4f} and DSMC {haff['rate_dsmc']}.",
+                  f"{haff['rate']:.5f} ± {haff['rate_err']:.5f} against (1 − ε²)/d = "
+                  f"{haff['rate_theory']:.5f} and DSMC {haff['rate_dsmc']} — "
+                  f"{_rate_comparison(haff)}.",
                   "The residuals T/T_Haff (lower panel) show what the log–log plot hides: "
                   f"with the fitted t0 they scatter by {haff['residuals']['fit_std']:.4f} "
                   f"around {haff['residuals']['fit_mean']:.4f} with no trend while T falls by "

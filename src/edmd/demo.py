@@ -47,8 +47,10 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
     ns = [64, 300, 1000, 10_000] if not quick else [64, 300, 1000]
     sc_seeds = derived_seeds(n=5 if not quick else 2)
     log(f"thermalization against N at η = 0.2: N = {ns}, {len(sc_seeds)} seeds")
+    rate_particles = 50_000 if not quick else 8000
     sc = thermalization_scaling(ns, 0.2, sc_seeds, duration=20.0, sample_every=0.5,
-                                rate_particles=50_000 if not quick else 8000)
+                                rate_particles=rate_particles,
+                                rate_seeds=derived_seeds(n=-(-rate_particles // min(ns))))
     # the ln N slope of the detection times against 1/(2λ), λ the effective rate of the same
     # (equal-speed) start, measured at the largest N
     eff = a2_relaxation_runs(ns[-1], 2, 0.2, derived_seeds(n=4), start="equal_speed")

@@ -1042,16 +1042,19 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
                            duration: float = 25.0, sample_every: float = 0.25,
                            p_min: float = DEFAULT_P_MIN, band: float = 3.0,
                            hold: float | None = DEFAULT_HOLD,
-                           rate_particles: int = 50_000) -> ThermalizationScaling:
+                           rate_particles: int = 50_000,
+                           rate_seeds=None) -> ThermalizationScaling:
     """c_th by the χ² criterion (a) and the a2 band (b), and the rate (c), against N.
 
     For each N and seed: (a) and (b) from ``State.random(N, dim, packing_fraction=η,
     seed=seed, velocity_distribution="equal_speed")`` run elastically for ``duration``
     collisions per particle (sampled every ``sample_every``); (c) from
     :func:`a2_relaxation_runs` (first-Sonine start, window (0, 3)) over
-    max(len(seeds), ⌈rate_particles/N⌉) seeds 1000, 1001, … — the error of λ goes as
-    1/√(N × runs), so small systems need many runs (≈ 0.04 for 5·10^4 particles in all).
-    (a) and (b) grow like ln N; (c) does not depend on N.
+    k = max(len(seeds), ⌈rate_particles/N⌉) seeds: the first k of ``rate_seeds`` (a sequence
+    at least that long, e.g. seeds derived from the study's base seed), by default 1000, 1001,
+    … — the error of λ goes as 1/√(N × runs), so small systems need many runs (≈ 0.04 for
+    5·10^4 particles in all). (a) and (b) grow like ln N (:func:`detection_time_slope`); (c)
+    does not depend on N.
     """
     from ..state import State
 
@@ -1075,7 +1078,14 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
             a[i, j] = ta.collisions_per_particle
             b[i, j] = tb.collisions_per_particle
         k = max(len(seeds), math.ceil(rate_particles / int(n)))
-        r = a2_relaxation_runs(int(n), dim, packing_fraction, range(1000, 1000 + k))
+        if rate_seeds is None:
+            run_seeds = range(1000, 1000 + k)
+        else:
+            run_seeds = list(rate_seeds)[:k]
+            if len(run_seeds) < k:
+                raise InvalidParameterError(f"rate_seeds has {len(run_seeds)} seeds, N = {n} "
+                                            f"needs {k}")
+        r = a2_relaxation_runs(int(n), dim, packing_fraction, run_seeds)
         rate[i], rate_err[i], runs[i] = r.rate, r.rate_err, k
     ma = np.array([_mean_err(x) for x in a])
     mb = np.array([_mean_err(x) for x in b])
