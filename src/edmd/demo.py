@@ -148,6 +148,10 @@ _INTRO = ("Event-driven molecular dynamics of hard disks: the 2019 student study
 
 
 def _fmt_pm(x, e):
+    # an SE of exactly 0: every seed gave the same sampled instant (times come in steps of
+    # the sampling interval), which is not an error of zero
+    if e == 0:
+        return f"{x:.4g} (all seeds equal)"
     return f"{x:.4g} ± {e:.2g}"
 
 
@@ -238,7 +242,10 @@ def _slope_text(sc: dict) -> str:
             f"{lam:.3f} ± {lam_e:.3f} (N = {sc['effective_rate_n']}, "
             f"{sc['effective_rate_runs']} seeds, c ∈ [4, 12]), so 1/(2λ) = {exp:.2f} ± "
             f"{exp_e:.2f} collisions per particle per e-fold of N. Fitted over N ≥ "
-            f"{fits[0][1]['n_min']:.0f} (dotted lines): " + ", ".join(parts) + ".")
+            f"{fits[0][1]['n_min']:.0f} (broad pale lines; σ against 1/(2λ)): "
+            + ", ".join(parts) + ". The prediction is for (b), which is of exactly this "
+            "form; (a), the χ² test, is not — its bins multiply with N and it tests the "
+            "whole shape, not a2 alone — so its slope need not be 1/(2λ).")
 
 
 def _sections(out: str, s: dict):
@@ -405,7 +412,7 @@ def _sections(out: str, s: dict):
         captions=[
             f"Finite-size scaling at η = {sc['packing_fraction']:g}. Left: the detection "
             "times (a) and (b) against N on a log axis with their fits const + b ln N "
-            "(dotted) against b = 1/(2λ) of the start; look at the steady rise — the study's "
+            "(broad pale lines, fitted from N = 300) against b = 1/(2λ) of the start; look at the steady rise — the study's "
             "N = 64 thermalizes 'faster' only because its test sees less. Right: the rate "
             "λ against N with the linearised-Boltzmann line; look at it staying on the "
             "line: the property of the gas."]))

@@ -1132,14 +1132,14 @@ class DetectionTimeSlope(Result):
         return self.intercept + self.slope * np.log(np.asarray(n, dtype=float))
 
     def plot(self, ax=None, color="C0", label: str = "fit"):
-        """The fit line over the fitted range on a log-N axis (points are drawn by the caller
-        or :meth:`ThermalizationScaling.plot`)."""
+        """The fit line on a log-N axis over all N given (so that points left out show where
+        they fall off); points are drawn by the caller or :meth:`ThermalizationScaling.plot`."""
         ax = self._axes(ax)
-        nn = np.geomspace(self.n_values[self.used].min(), self.n_values[self.used].max(), 50)
+        nn = np.geomspace(self.n_values.min(), self.n_values.max(), 50)
         txt = f"{label}: {self.slope:.2f} ± {self.slope_err:.2f} ln N"
         if self.expected_slope is not None:
             txt += f" (1/(2λ) = {self.expected_slope:.2f})"
-        ax.plot(nn, self.predict(nn), ":", color=color, lw=1.2, label=txt)
+        ax.plot(nn, self.predict(nn), "-", color=color, lw=4, alpha=0.25, label=txt)
         ax.set_xscale("log")
         ax.legend(fontsize=7)
         return ax
@@ -1154,8 +1154,11 @@ def detection_time_slope(n_values, c_th, c_th_err, *, n_min: float = 100,
     falls below a fixed number k of standard errors A_d/√N is met at
     c_th = [ln(A √N / (k A_d))]/λ, so b = 1/(2λ) per e-fold of N, with λ the relaxation rate
     of the start used (for the equal-speed start the slower effective rate of the nonlinear
-    relaxation, ≈ 0.40 in 2D, not the linearised 1/2: :func:`a2_relaxation_fit`). The χ² test
-    detects a deviation once N a2² exceeds a fixed level, which gives the same slope.
+    relaxation, ≈ 0.40 in 2D, not the linearised 1/2: :func:`a2_relaxation_fit`). That is the
+    a2 band (:func:`thermalization_time`); measured in 2D at η = 0.2 (N = 300 … 10^4, 5 seeds)
+    b = 1.37 ± 0.13 against 1/(2λ) = 1.33 ± 0.05. The χ² criterion is not of this form — its
+    bins multiply with N (the "auto" rule) and it sees the whole shape, not a2 alone — and
+    grows more slowly: b = 0.88 ± 0.14 on the same runs.
 
     Points with N < ``n_min`` (default 100: at N = 64 the 3-SE band ±0.375 holds the
     equal-speed a2 = −0.5 within a collision per particle, so the criterion sits at the
