@@ -27,3 +27,20 @@ def test_caption_replaces_the_file_name_and_is_escaped(tmp_path):
 def test_more_captions_than_figures_is_refused(tmp_path):
     with pytest.raises(ValueError, match="2 captions for 1 figures"):
         Section("s", [], [_png(tmp_path / "f.png")], captions=["a", "b"])
+
+
+def test_every_run_report_figure_has_a_caption():
+    """analyze.py's report: a caption for every figure name the analyses save."""
+    import re
+    from pathlib import Path
+
+    from edmd import analyze
+
+    src = Path(analyze.__file__).read_text()
+    saved = set(re.findall(r'figs\.save\(fig, f?"([a-z0-9_]+)(?:\{xname\})?"\)', src))
+    saved |= {"thermo_vs_collisions", "thermo_vs_time"}          # saved as thermo_vs_{xname}
+    saved.discard("thermo_vs_")
+    assert {"thermalization_a2", "mb_last_frame", "subbox_fluctuations", "cooling_haff",
+            "snapshot", "structure"} <= saved
+    assert saved <= set(analyze.FIGURE_CAPTIONS)
+    assert all(len(c) > 30 for c in analyze.FIGURE_CAPTIONS.values())

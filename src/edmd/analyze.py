@@ -654,6 +654,36 @@ def _pm(x, e, digits=4):
     return f"{x:.{digits}g} ± {e:.2g}"
 
 
+#: A caption per analysis figure of the run report: what it shows and what to look at.
+FIGURE_CAPTIONS = {
+    "thermo_vs_collisions": "The thermo log against collisions per particle c = 2C/N: "
+                            "temperature, kinetic (and dissipated) energy, compressibility "
+                            "Z = PV/(NT) with the equation of state if elastic, and a2. Look "
+                            "for drifts in the second half, which the averages in the table "
+                            "use, and for a2 settling near 0 in an elastic run.",
+    "thermo_vs_time": "The same log against simulation time (σ √(m/T0)).",
+    "thermalization_a2": "a2 from the thermo log against c, with the finite-N equilibrium band "
+                         "a2_N ± 3 SE and the instant after which a2 stays in it. Look at how "
+                         "close to the band the start is: the time depends on N.",
+    "mb_last_frame": "|v|² histogram of the last frame with the Maxwell–Boltzmann law at the "
+                     "fitted T (solid) and averaged over each bin (dotted, what a bar should "
+                     "match). Look at the tail on the right and at χ²/ν and KS p.",
+    "mb_pooled": "The same for several frames pooled; its error assumes independent frames.",
+    "subbox_fluctuations": "Left: std/mean of the particle count in sub-boxes of side ℓ. Right: "
+                           "var/⟨N⟩/(1 − f), whose 1/ℓ → 0 limit is S(0). Look at the right "
+                           "panel levelling off for large ℓ.",
+    "cooling_haff": "Left: T against 1 + t/t0 on log–log axes with the fitted Haff law "
+                    "T0/(1 + t/t0)² (a line of slope −2) and theory. Right (if drawn): T "
+                    "against collisions per particle, a straight line on the log axis in a "
+                    "homogeneous cooling state. Look for the data leaving the lines — "
+                    "clustering.",
+    "snapshot": "The last frame, disks to scale, coloured by speed. Look for dense bands or "
+                "holes (clusters) or a uniform gas.",
+    "structure": "Left: g(r) of the last frame (the contact value gives the pressure). Right: "
+                 "local density in cells; look at its contrast.",
+}
+
+
 def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool = True,
                      color: str = "speed", fps: float = 8.0) -> str:
     """Write a self-contained HTML report of the run in ``run_dir`` (default
@@ -689,6 +719,10 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
     def figs(*names):
         return [fig[n] for n in names if n in fig]
 
+    def caps(*names):
+        """The captions of the figures ``figs(*names)`` returns, in the same order."""
+        return [FIGURE_CAPTIONS.get(n, "") for n in names if n in fig]
+
     def status(key):
         e = a.get(key, {})
         return e.get("status"), e.get("reason", "")
@@ -723,7 +757,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
             trows.append(["Z, theory (equation of state)", f"{t['compressibility_theory']:.4g}"])
         sections.append(Section("Thermo log", text, figs("thermo_vs_collisions",
                                                          "thermo_vs_time"),
-                                {"columns": ["quantity", "value"], "rows": trows}))
+                                {"columns": ["quantity", "value"], "rows": trows},
+                                captions=caps("thermo_vs_collisions", "thermo_vs_time")))
     else:
         sections.append(Section("Thermo log", [f"skipped: {t.get('reason', '')}"]))
 
@@ -734,7 +769,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                 f"{th['band']:g} SE of a2_N = {th['a2_equilibrium']:.4g} for {th['hold']:g} "
                 "collisions per particle; errors are the sampling resolution)."]
                if th.get("found") else [th.get("reason", "not thermalized")])
-        sections.append(Section("Thermalization", txt, figs("thermalization_a2")))
+        sections.append(Section("Thermalization", txt, figs("thermalization_a2"),
+                                captions=caps("thermalization_a2")))
     mb = a.get("maxwell_boltzmann", {})
     if mb.get("status") == "ok":
         rows = []
@@ -747,7 +783,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
         sections.append(Section("Maxwell–Boltzmann fit", [
             "Maximum-likelihood MB fit of |v|²; χ² over bins with ≥ 5 expected counts."],
             figs("mb_last_frame", "mb_pooled"),
-            {"columns": ["sample", "velocities", "T", "χ²/ν", "p", "KS p"], "rows": rows}))
+            {"columns": ["sample", "velocities", "T", "χ²/ν", "p", "KS p"], "rows": rows},
+            captions=caps("mb_last_frame", "mb_pooled")))
     sb = a.get("subbox", {})
     if sb.get("status") == "ok":
         rows = [[s, _pm(m, me), _pm(r, re_), _pm(f, fe)] for s, m, me, r, re_, f, fe in
@@ -762,7 +799,7 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                           else "") + ".")
         sections.append(Section("Sub-box number fluctuations", txt, figs("subbox_fluctuations"),
                                 {"columns": ["ℓ", "⟨N_ℓ⟩", "std/mean", "var/⟨N⟩/(1 − f)"],
-                                 "rows": rows}))
+                                 "rows": rows}, captions=caps("subbox_fluctuations")))
     co = a.get("cooling", {})
     if co.get("status") == "ok":
         h = co["haff"]
@@ -783,7 +820,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                                 [f"Model: {_model_text(run)}. " + h.get("note", "") + "."]
                                 + co.get("notes", []),
                                 figs("cooling_haff"),
-                                {"columns": ["quantity", "simulation", "theory"], "rows": rows}))
+                                {"columns": ["quantity", "simulation", "theory"], "rows": rows},
+                                captions=caps("cooling_haff")))
     s = a.get("structure", {})
     if s.get("status") == "ok":
         rows = [["g(r) peak", f"r = {s['rdf']['peak_r']:.3g}, g = {s['rdf']['peak_g']:.3g}"]]
@@ -799,7 +837,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                                       f"{ld['fluctuation']:.3g}"])
         sections.append(Section("Structure of the last frame", [s.get("note", "")],
                                 figs("snapshot", "structure"),
-                                {"columns": ["quantity", "value"], "rows": rows}))
+                                {"columns": ["quantity", "value"], "rows": rows},
+                                captions=caps("snapshot", "structure")))
     if movie:
         gif = os.path.join(run.dir, "movie.gif")
         txt = []
