@@ -224,6 +224,21 @@ def _figure1_section(title: str, f1: dict, path: str, gas: bool):
                    captions=[caption])
 
 
+def _weighted_mean_text(values, errors) -> str:
+    """', weighted mean m ± e (χ²/ν = …)' of independent measurements, or '' if < 2."""
+    import math
+
+    pts = [(v, e) for v, e in zip(values, errors)
+           if v == v and e == e and e > 0]       # finite, with an error
+    if len(pts) < 2:
+        return ""
+    w = [1 / e**2 for _, e in pts]
+    m = sum(wi * v for wi, (v, _) in zip(w, pts)) / sum(w)
+    chi2 = sum(wi * (v - m) ** 2 for wi, (v, _) in zip(w, pts))
+    return (f", weighted mean {m:.3f} ± {math.sqrt(1 / sum(w)):.3f} (χ²/ν = "
+            f"{chi2 / (len(pts) - 1):.2f} for {len(pts) - 1} degrees of freedom)")
+
+
 def _slope_text(sc: dict) -> str:
     """The ln N slopes of the detection times against 1/(2λ_eff), as a sentence."""
     sl = sc.get("ln_n_slope", {})
@@ -361,7 +376,8 @@ def _sections(out: str, s: dict):
          f"perturbation (a2 = 0.15) at N = {th['rate_n']} ({len(th['rate_seeds'])} seeds, "
          f"jackknife errors). It does not depend on N, and linearised Boltzmann gives "
          f"λ = {th['theory_rate']:.3f} in 2D; measured {min(rates):.2f}–{max(rates):.2f} "
-         f"over η = {th['packing_fractions'][0]}–{th['packing_fractions'][-1]}, i.e. an "
+         f"over η = {th['packing_fractions'][0]}–{th['packing_fractions'][-1]}"
+         f"{_weighted_mean_text(th['rate'], th['rate_err'])}, i.e. an "
          f"e-folding of ≈ {1 / th['theory_rate']:.0f} collisions per particle at every η "
          "(from the far-from-equilibrium equal-speed start the decay is slower, ≈ 0.4).",
          f"(a) the study's own definition: the first c after which the χ² test of the "
