@@ -58,6 +58,7 @@ __all__ = [
     "A2RelaxationRate", "a2_relaxation_fit", "DEFAULT_FIT_WINDOW", "sonine_velocities",
     "a2_relaxation_runs", "ThermalizationScaling", "thermalization_scaling",
     "ThermalizationStudy", "thermalization_study", "run_relaxation",
+    "DetectionTimeSlope", "detection_time_slope",
 ]
 
 #: Per-snapshot standard error of a2 is A2_SE_COEFFICIENT[d] / √N (VALIDATION.md §2).
@@ -748,7 +749,8 @@ class ThermalizationStudy(Result):
             raise InvalidParameterError("no rate: run thermalization_study with rate_n")
         eta = self.packing_fractions
         ax.errorbar(eta, self.rate, self.rate_err, fmt="D-", color="C2", capsize=3,
-                    label=f"fitted λ (N = {self.rate_n}, {len(self.rate_seeds)} seeds)")
+                    label=f"fitted λ, N = {self.rate_n}; error bars: jackknife over "
+                          f"{len(self.rate_seeds)} seeds")
         ax.axhline(self.theory_rate, color="k", ls="--", lw=1,
                    label=f"linearised Boltzmann {self.theory_rate:.3f}")
         ax.set_xlabel("packing fraction η")
@@ -1040,16 +1042,19 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
                            duration: float = 25.0, sample_every: float = 0.25,
                            p_min: float = DEFAULT_P_MIN, band: float = 3.0,
                            hold: float | None = DEFAULT_HOLD,
-                           rate_particles: int = 50_000) -> ThermalizationScaling:
+                           rate_particles: int = 50_000,
+                           rate_seeds=None) -> ThermalizationScaling:
     """c_th by the χ² criterion (a) and the a2 band (b), and the rate (c), against N.
 
     For each N and seed: (a) and (b) from ``State.random(N, dim, packing_fraction=η,
     seed=seed, velocity_distribution="equal_speed")`` run elastically for ``duration``
     collisions per particle (sampled every ``sample_every``); (c) from
     :func:`a2_relaxation_runs` (first-Sonine start, window (0, 3)) over
-    max(len(seeds), ⌈rate_particles/N⌉) seeds 1000, 1001, … — the error of λ goes as
-    1/√(N × runs), so small systems need many runs (≈ 0.04 for 5·10^4 particles in all).
-    (a) and (b) grow like ln N; (c) does not depend on N.
+    k = max(len(seeds), ⌈rate_particles/N⌉) seeds: the first k of ``rate_seeds`` (a sequence
+    at least that long, e.g. seeds derived from the study's base seed), by default 1000, 1001,
+    … — the error of λ goes as 1/√(N × runs), so small systems need many runs (≈ 0.04 for
+    5·10^4 particles in all). (a) and (b) grow like ln N (:func:`detection_time_slope`); (c)
+    does not depend on N.
     """
     from ..state import State
 
@@ -1073,7 +1078,14 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
             a[i, j] = ta.collisions_per_particle
             b[i, j] = tb.collisions_per_particle
         k = max(len(seeds), math.ceil(rate_particles / int(n)))
-        r = a2_relaxation_runs(int(n), dim, packing_fraction, range(1000, 1000 + k))
+        if rate_seeds is None:
+            run_seeds = range(1000, 1000 + k)
+        else:
+            run_seeds = list(rate_seeds)[:k]
+            if len(run_seeds) < k:
+                raise InvalidParameterError(f"rate_seeds has {len(run_seeds)} seeds, N = {n} "
+                                            f"needs {k}")
+        r = a2_relaxation_runs(int(n), dim, packing_fraction, run_seeds)
         rate[i], rate_err[i], runs[i] = r.rate, r.rate_err, k
     ma = np.array([_mean_err(x) for x in a])
     mb = np.array([_mean_err(x) for x in b])
@@ -1085,3 +1097,104 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
         rate=rate, rate_err=rate_err, rate_runs=runs,
         theory_rate=float(theory.a2_relaxation_rate(dim)), p_min=float(p_min),
         band=float(band), hold=hold)
+
+
+@dataclasses.dataclass
+class DetectionTimeSlope(Result):
+    """c_th = a + b ln N fitted to detection times against N (see :func:`detection_time_slope`).
+
+    Fields
+    ------
+    slope, slope_err : b, collisions per particle per e-fold of N; intercept, intercept_err : a.
+    chi2, dof : of the weighted fit; errors are scaled by √(χ²/dof) when that exceeds 1.
+    n_values, values, errors, used : the points and which of them entered the fit.
+    expected_slope, expected_slope_err : 1/(2λ) for the given relaxation rate λ (± its
+        propagated error), None without a rate; deviation_sigma : (b − 1/(2λ)) over the
+        combined error.
+    """
+
+    slope: float
+    slope_err: float
+    intercept: float
+    intercept_err: float
+    chi2: float
+    dof: int
+    n_values: np.ndarray
+    values: np.ndarray
+    errors: np.ndarray
+    used: np.ndarray
+    expected_slope: float | None = None
+    expected_slope_err: float | None = None
+    deviation_sigma: float | None = None
+
+    def predict(self, n):
+        """a + b ln N."""
+        return self.intercept + self.slope * np.log(np.asarray(n, dtype=float))
+
+    def plot(self, ax=None, color="C0", label: str = "fit"):
+        """The fit line on a log-N axis over all N given (so that points left out show where
+        they fall off); points are drawn by the caller or :meth:`ThermalizationScaling.plot`."""
+        ax = self._axes(ax)
+        nn = np.geomspace(self.n_values.min(), self.n_values.max(), 50)
+        txt = f"{label}: {self.slope:.2f} ± {self.slope_err:.2f} ln N"
+        if self.expected_slope is not None:
+            txt += f" (1/(2λ) = {self.expected_slope:.2f})"
+        ax.plot(nn, self.predict(nn), "-", color=color, lw=4, alpha=0.25, label=txt)
+        ax.set_xscale("log")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def detection_time_slope(n_values, c_th, c_th_err, *, n_min: float = 100,
+                         rate: float | None = None,
+                         rate_err: float | None = None) -> DetectionTimeSlope:
+    """Fit c_th = a + b ln N to thermalization (detection) times against N.
+
+    Why ln N: a criterion that declares equilibrium once the deviation a2 − a2_N ≈ A e^(−λc)
+    falls below a fixed number k of standard errors A_d/√N is met at
+    c_th = [ln(A √N / (k A_d))]/λ, so b = 1/(2λ) per e-fold of N, with λ the relaxation rate
+    of the start used (for the equal-speed start the slower effective rate of the nonlinear
+    relaxation, ≈ 0.40 in 2D, not the linearised 1/2: :func:`a2_relaxation_fit`). That is the
+    a2 band (:func:`thermalization_time`); measured in 2D at η = 0.2 (N = 300 … 10^4, 5 seeds)
+    b = 1.37 ± 0.13 against 1/(2λ) = 1.33 ± 0.05. The χ² criterion is not of this form — its
+    bins multiply with N (the "auto" rule) and it sees the whole shape, not a2 alone — and
+    grows more slowly: b = 0.88 ± 0.14 on the same runs.
+
+    Points with N < ``n_min`` (default 100: at N = 64 the 3-SE band ±0.375 holds the
+    equal-speed a2 = −0.5 within a collision per particle, so the criterion sits at the
+    sampling resolution) and points without a finite positive error are left out; weights
+    1/err². ``rate`` (± ``rate_err``), per collision per particle, gives the expected slope.
+    """
+    n = np.asarray(n_values, dtype=float)
+    y = np.asarray(c_th, dtype=float)
+    e = np.asarray(c_th_err, dtype=float)
+    if not (n.shape == y.shape == e.shape) or n.ndim != 1:
+        raise InvalidParameterError("n_values, c_th and c_th_err must be 1-D of the same length")
+    used = (n >= n_min) & np.isfinite(y) & np.isfinite(e) & (e > 0)
+    if used.sum() < 2:
+        raise InvalidParameterError(
+            f"need at least two sizes N >= {n_min} with finite positive errors to fit")
+    x = np.log(n[used])
+    w = 1.0 / e[used] ** 2
+    sw, sx, sy = w.sum(), (w * x).sum(), (w * y[used]).sum()
+    sxx, sxy = (w * x * x).sum(), (w * x * y[used]).sum()
+    det = sw * sxx - sx * sx
+    b = (sw * sxy - sx * sy) / det
+    a = (sxx * sy - sx * sxy) / det
+    chi2 = float(np.sum(w * (y[used] - a - b * x) ** 2))
+    dof = int(used.sum() - 2)
+    scale = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
+    b_err = math.sqrt(sw / det) * scale
+    a_err = math.sqrt(sxx / det) * scale
+    out = DetectionTimeSlope(slope=float(b), slope_err=float(b_err), intercept=float(a),
+                             intercept_err=float(a_err), chi2=chi2, dof=dof, n_values=n,
+                             values=y, errors=e, used=used)
+    if rate is not None:
+        if not rate > 0:
+            raise InvalidParameterError(f"rate must be positive, got {rate!r}")
+        out.expected_slope = 0.5 / float(rate)
+        out.expected_slope_err = (0.5 * float(rate_err) / float(rate) ** 2
+                                  if rate_err is not None else 0.0)
+        tot = math.hypot(b_err, out.expected_slope_err)
+        out.deviation_sigma = float((b - out.expected_slope) / tot) if tot > 0 else math.nan
+    return out
