@@ -71,7 +71,8 @@ def prediction_cost(n: int, dim: int, eta: float, predictions: int, seed: int = 
     """ns per prediction in random and in memory order."""
     sim = edmd.Simulation(edmd.State.random(n, dim, packing_fraction=eta, seed=seed))
     sim.run(collisions=2 * n)
-    args = (sim._par, sim._grid, Events(sim._ev.partner.copy(), sim._ev.stamp.copy()))
+    args = (sim._par, sim._grid, Events(sim._ev.partner.copy(), sim._ev.stamp.copy(),
+                                        sim._ev.kick_at))
     m = min(n, predictions)
     out = {}
     for label, order in (("random", np.random.default_rng(seed).integers(0, n, m)),

@@ -271,3 +271,26 @@ def test_run_directory_with_walls_resumes_exactly(tmp_path):
     assert {"wall_pressure_y_lower", "wall_pressure_y_upper", "wall_work"} <= set(header)
     last = dict(zip(header, a.splitlines()[-1].split(",")))
     assert float(last["wall_pressure_y_lower"]) > 0 and float(last["wall_work"]) != 0
+
+
+def test_analysis_of_a_walled_run(tmp_path):
+    """A run between a hot and a cold wall gets density and temperature profiles (hotter at
+    the hot wall) and a snapshot with its walls; Haff's law and g(r) are skipped, saying why."""
+    from edmd import runner
+    from edmd.analyze import analyze_directory
+
+    cfg = {"system": {"n": 400, "packing_fraction": 0.1, "seed": 2},
+           "boundary": {"y": {"lower": {"kind": "thermal", "temperature": 3.0},
+                              "upper": {"kind": "thermal", "temperature": 0.5}}},
+           "run": {"collisions_per_particle": 40},
+           "record": {"thermo_every": 2.0, "snapshot_every": 2.0}}
+    d = str(tmp_path / "r")
+    runner.run_directory(cfg, d, quiet=True)
+    a = analyze_directory(d)
+    p = a["profiles"]
+    assert p["status"] == "ok" and p["axis"] == "y"
+    assert p["temperature"][1] > 1.5 * p["temperature"][-2]
+    assert a["cooling"]["status"] == "skipped" and a["structure"]["status"] == "skipped"
+    assert "walls" in a["structure"]["reason"]
+    assert a["maxwell_boltzmann"]["status"] == "skipped"
+    assert {"profiles", "snapshot"} <= set(a["figures"])

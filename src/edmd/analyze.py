@@ -94,6 +94,14 @@ class Run:
         self.model = model
         self.eps = model.get("eps")
         self.elastic = model.get("model", "constant") == "constant" and self.eps == 1.0
+        # walls and driving (edmd.boundary, edmd.driving): the walled axes and the driving
+        self.boundaries = der.get("boundaries") or {}
+        self.walled = [k for k, a in enumerate("xyz"[:self.dim]) if a in self.boundaries]
+        self.driving = der.get("driving")
+        walls = [w for pair in self.boundaries.values() for w in pair]
+        # an equilibrium to compare with: nothing injects or removes energy
+        self.conservative = (self.driving is None and all(
+            w.get("kind") == "wall" and w.get("restitution", 1.0) == 1.0 for w in walls))
         self.monodisperse = (isinstance(sysc.get("diameters", 1.0), (int, float))
                              and isinstance(sysc.get("masses", 1.0), (int, float)))
         self.diameter = (float(sysc.get("diameters", 1.0))
@@ -277,6 +285,9 @@ def _thermalization(run: Run, figs) -> dict:
 
     if not run.elastic:
         raise _Skip("inelastic run: there is no equilibrium to thermalize to")
+    if not run.conservative:
+        raise _Skip("driven run or energy-changing walls: there is no equilibrium to "
+                    "thermalize to")
     th = run.thermo
     a2 = np.asarray(th["a2"], float)
     c = np.asarray(th["collisions_per_particle"], float)
@@ -323,6 +334,8 @@ def _mb(run: Run, figs, c_from: float | None) -> dict:
     if not run.elastic:
         raise _Skip("inelastic run: the velocities of a cooling gas are not Maxwellian "
                     "(see cooling.a2)")
+    if not run.conservative:
+        raise _Skip("driven run or energy-changing walls: no Maxwellian to compare with")
     log = run.frame_log()
     nf = len(log["step"])
     if nf < 1:
@@ -437,6 +450,9 @@ def _cooling(run: Run, figs) -> dict:
 
     if run.elastic:
         raise _Skip("elastic run (ε = 1): no cooling")
+    if run.walled or run.driving is not None:
+        raise _Skip("walls or driving: Haff's law is for a freely cooling gas in a periodic box "
+                    "(see profiles)")
     th = run.thermo
     t = np.asarray(th["time"], float)
     T = np.asarray(th["temperature"], float)
@@ -498,11 +514,39 @@ def _cooling(run: Run, figs) -> dict:
     return out
 
 
+def _profiles(run: Run, figs) -> dict:
+    """Slab profiles along the first walled axis, from the frames of the second half."""
+    from .analysis.profiles import profiles
+
+    if not run.walled:
+        raise _Skip("no walls: a periodic box is homogeneous on average")
+    frames = run.frames()
+    use = frames[len(frames) // 2:]
+    if len(use) < 2:
+        raise _Skip("fewer than 4 frames (set record.snapshot_every smaller)")
+    p = profiles(use, axis=run.walled[0], bins=20, blocks=min(5, len(use)))
+    if figs is not None:
+        from .movie import draw_snapshot
+
+        fig, ax = _fig(1, 1, (6.0, 3.8))
+        p.plot(ax[0, 0])
+        figs.save(fig, "profiles")
+        fig, ax = _fig(1, 1, (5.6, 4.8))
+        draw_snapshot(frames[-1], ax[0, 0], "speed", title="last frame", walls=run.walled)
+        figs.save(fig, "snapshot")
+    return {"axis": "xyz"[p.axis], "frames": p.snapshots, **{
+        k: getattr(p, k) for k in ("centres", "density", "density_err", "temperature",
+                                   "temperature_err")}}
+
+
 def _structure(run: Run, figs) -> dict:
     from .analysis.structure import (clusters, contact_value_from_gr, local_density,
                                      radial_distribution)
     from .movie import draw_snapshot
 
+    if run.walled:
+        raise _Skip("walls: g(r), clusters and local densities here assume a periodic box "
+                    "(see profiles)")
     st = run.frames([-1])[0]
     log = run.frame_log()
     c_last = float(np.asarray(log.get("collisions_per_particle", [math.nan]))[-1])
@@ -580,7 +624,8 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
 
     Returns the analysis dict (as written): ``run`` (n, dim, η, model, elastic), ``figures``
     (name → paths relative to ``run_dir``), and one entry per analysis — ``thermo``,
-    ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``structure`` — each
+    ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``profiles`` (runs with
+    walls), ``structure`` — each
     with ``status`` ("ok", "skipped" or "failed") and, unless ok, ``reason``.
     """
     import edmd
@@ -597,6 +642,7 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
     _attempt(res, "maxwell_boltzmann", _mb, run, figs, c_from)
     _attempt(res, "subbox", _subbox, run, figs, c_from)
     _attempt(res, "cooling", _cooling, run, figs)
+    _attempt(res, "profiles", _profiles, run, figs)
     _attempt(res, "structure", _structure, run, figs)
     out = {"edmd_version": edmd.__version__, "run_dir": os.path.abspath(run.dir),
            "source": source, "options": {"figures": bool(figures), "svg": bool(svg)},
@@ -627,7 +673,7 @@ def plot_directory(run_dir, *, svg: bool = False) -> list[str]:
     try:
         st = run.frames([-1])[0]
         fig, ax = _fig(1, 1, (5.6, 4.8))
-        draw_snapshot(st, ax[0, 0], "speed", title="last frame")
+        draw_snapshot(st, ax[0, 0], "speed", title="last frame", walls=run.walled)
         figs.save(fig, "snapshot")
     except _Skip as e:
         _log.warning("no snapshot: %s", e)
@@ -677,6 +723,10 @@ FIGURE_CAPTIONS = {
                     "against collisions per particle, a straight line on the log axis in a "
                     "homogeneous cooling state. Look for the data leaving the lines — "
                     "clustering.",
+    "profiles": "Number density (left axis) and temperature (right axis) in 20 slabs along the "
+                "walled axis, averaged over the second half of the frames, errors over blocks "
+                "of frames. Look for the depleted layers at the walls and for the temperature "
+                "gradient a heated or driven wall sets up.",
     "snapshot": "The last frame, disks to scale, coloured by speed. Look for dense bands or "
                 "holes (clusters) or a uniform gas.",
     "structure": "Left: g(r) of the last frame (the contact value gives the pressure). Right: "
@@ -822,6 +872,11 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                                 figs("cooling_haff"),
                                 {"columns": ["quantity", "simulation", "theory"], "rows": rows},
                                 captions=caps("cooling_haff")))
+    pr = a.get("profiles", {})
+    if pr.get("status") == "ok":
+        sections.append(Section(f"Profiles along {pr['axis']}", [
+            f"{pr['frames']} frames; walls {json.dumps(run.boundaries)}."],
+            figs("profiles", "snapshot"), captions=caps("profiles", "snapshot")))
     s = a.get("structure", {})
     if s.get("status") == "ok":
         rows = [["g(r) peak", f"r = {s['rdf']['peak_r']:.3g}, g = {s['rdf']['peak_g']:.3g}"]]
@@ -858,7 +913,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                           "(movie.gif; movie.mp4 beside it for download if written).")
         sections.append(Section("Movie", txt, videos=[gif] if have == source else []))
     skipped = [[k, a[k].get("status"), a[k].get("reason", "")] for k in
-               ("thermalization", "maxwell_boltzmann", "subbox", "cooling", "structure")
+               ("thermalization", "maxwell_boltzmann", "subbox", "cooling", "profiles",
+                "structure")
                if isinstance(a.get(k), dict) and a[k].get("status") != "ok"]
     if skipped:
         sections.append(Section("Analyses not run", [],

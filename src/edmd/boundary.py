@@ -62,6 +62,16 @@ def _number(x, name, low, high, low_open=False) -> float:
     return x
 
 
+def _positive(x, name) -> float:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
+    return x
+
+
 class WallModel:
     """Base class of walls. Subclasses implement :meth:`reflect`, :meth:`lower`, ``to_dict``."""
 
@@ -115,10 +125,7 @@ class ThermalWall(WallModel):
     temperature: float = 1.0
 
     def __post_init__(self):
-        t = _number(self.temperature, "wall temperature", 0.0, math.inf, low_open=True)
-        if not math.isfinite(t):
-            raise InvalidParameterError(f"wall temperature must be finite, got {self.temperature!r}")
-        object.__setattr__(self, "temperature", t)
+        object.__setattr__(self, "temperature", _positive(self.temperature, "wall temperature"))
 
     def reflect(self, normal_velocity, mass=1.0, rng=None):
         """A draw of the outgoing normal speed (``rng`` a NumPy Generator): Rayleigh of scale
@@ -142,10 +149,7 @@ class SawtoothWall(WallModel):
     restitution: float = 1.0
 
     def __post_init__(self):
-        s = _number(self.speed, "sawtooth wall speed", 0.0, math.inf, low_open=True)
-        if not math.isfinite(s):
-            raise InvalidParameterError(f"sawtooth wall speed must be finite, got {self.speed!r}")
-        object.__setattr__(self, "speed", s)
+        object.__setattr__(self, "speed", _positive(self.speed, "sawtooth wall speed"))
         object.__setattr__(self, "restitution",
                            _number(self.restitution, "wall restitution", 0.0, 1.0))
 

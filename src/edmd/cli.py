@@ -327,7 +327,7 @@ def report_cmd(directory, out, reanalyze, movie, color, quiet):
 @cli.command("demo", short_help="Run the demo study and write its HTML report.",
              context_settings=CONTEXT, epilog="""\b
 Examples:
-  edmd demo                     the full demo into ./edmd-demo (about 2 minutes)
+  edmd demo                     the full demo into ./edmd-demo (about a minute)
   edmd demo --quick --out demo-q   a smaller version (about 25 s after compilation)""")
 @click.option("--out", "-o", "out", type=click.Path(file_okay=False), default="edmd-demo",
               show_default=True, help="Output directory.")

@@ -116,9 +116,11 @@ def _ghosts(pos, d, box2):
 
 
 def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
-                  cmap: str = "viridis", title: str | None = None, colorbar: bool = True):
+                  cmap: str = "viridis", title: str | None = None, colorbar: bool = True,
+                  walls=()):
     """Draw ``state`` on the matplotlib axes ``ax``: disks to scale, coloured by ``color``
-    ("speed" or "density"). Returns the artist (for a colour bar)."""
+    ("speed" or "density"), the box's walls (``walls``: indices of the walled axes) as thick
+    lines at both ends. Returns the artist (for a colour bar)."""
     from matplotlib.collections import EllipseCollection
 
     if color not in COLORS:
@@ -150,6 +152,13 @@ def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
         art.set_array(gv)
         art.set_clim(0.0, vmax)
         ax.add_collection(art)
+    for k in walls:
+        if k == 0:
+            for x in (0.0, box2[0]):
+                ax.axvline(x, color="0.25", lw=3, clip_on=False)
+        elif k == 1:
+            for y in (0.0, box2[1]):
+                ax.axhline(y, color="0.25", lw=3, clip_on=False)
     if colorbar:
         ax.figure.colorbar(art, ax=ax, label=label, shrink=0.85)
     ax.set_xlabel("x / σ")
@@ -174,9 +183,10 @@ def _frame_title(frame_log, n):
 
 
 def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
-                  size_px: tuple[int, int] = (640, 528), dpi: int = 96):
+                  size_px: tuple[int, int] = (640, 528), dpi: int = 96, walls=()):
     """Yield RGB arrays (h, w, 3) of the frames of the GSD file (at most ``max_frames``,
-    evenly strided, always including the last one). Sizes are multiples of 16 (H.264)."""
+    evenly strided, always including the last one), the walls of axes ``walls`` drawn. Sizes
+    are multiples of 16 (H.264)."""
     import gsd.hoomd
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -198,7 +208,7 @@ def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
             FigureCanvasAgg(fig)
             ax = fig.add_axes((0.09, 0.09, 0.72, 0.84))
             cax = fig.add_axes((0.84, 0.12, 0.03, 0.78))
-            art = draw_snapshot(state, ax, color, colorbar=False,
+            art = draw_snapshot(state, ax, color, colorbar=False, walls=walls,
                                 title=_frame_title({k: np.asarray(v).reshape(-1)[0]
                                                     for k, v in fr.log.items()
                                                     if np.size(v) == 1}, state.n))
@@ -206,6 +216,19 @@ def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
             fig.canvas.draw()
             img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
             yield img
+
+
+def walled_axes(run_dir) -> tuple[int, ...]:
+    """The walled axes of the run in ``run_dir`` (from its config.resolved.json; none if it
+    has no such file)."""
+    import json
+
+    try:
+        with open(os.path.join(os.fspath(run_dir), "config.resolved.json")) as f:
+            walls = (json.load(f).get("derived") or {}).get("boundaries") or {}
+    except (OSError, ValueError):
+        return ()
+    return tuple(k for k, a in enumerate("xyz") if a in walls)
 
 
 def _values_label(color):
@@ -282,7 +305,8 @@ def make_movie(run_dir, out=None, color: str = "speed", fps: float = 8.0, *,
     gif_frames = []
     k = 0
     try:
-        for img in render_frames(traj, color, max_frames=max_frames):
+        for img in render_frames(traj, color, max_frames=max_frames,
+                                 walls=walled_axes(base_dir)):
             if want_mp4:
                 if writer is None:
                     import imageio_ffmpeg
