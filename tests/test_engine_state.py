@@ -19,8 +19,8 @@ def test_groups_cover_the_table_in_order():
                 E.Drive)}
     assert len(members[E.Particles]) == len(E.Particles._fields)
     assert members[E.Particles] == list(E.Particles._fields)
-    # + the derived skin and period, and the walls
-    assert members[E.Grid] == list(E.Grid._fields)[:-3]
+    # + the derived skin, period and |g|, and the walls
+    assert members[E.Grid] == list(E.Grid._fields)[:-4]
     assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields]
     assert members[E.Drive] == ["kick_params", "kick_work", "kicks", "engine_of", "rng"]
     assert len(E.Drive._fields) == 5

@@ -353,7 +353,8 @@ class ThermoLog(Observer):
     - with walls (:class:`edmd.Boundaries`), per wall ``wall_pressure_y_lower``,
       ``wall_pressure_y_upper``, …: the normal momentum the wall took up over the interval
       per time and area, ΔJ / (Δt A), A = V / L_k; and ``wall_work``: the kinetic energy all
-      walls have put in since the start (negative: taken out).
+      walls have put in since the start (negative: taken out);
+    - with gravity, ``potential_energy``: −Σ m g·r.
 
     ``pressure``, ``compressibility``, ``collision_rate`` and the wall pressures are NaN on
     the first row (no interval)
@@ -388,9 +389,11 @@ class ThermoLog(Observer):
         self._walled = sim.boundaries.axes(self._dim)
         walls = [f"wall_pressure_{'xyz'[k]}_{end}" for k in self._walled
                  for end in ("lower", "upper")]
+        self._gravity = bool(np.any(sim.gravity))
         self._columns = (list(self._HEAD) + [f"temperature_{s}" for s in range(len(uniq))]
                          + list(self._TAIL) + [f"momentum_{c}" for c in comps]
-                         + ["collision_rate"] + walls + (["wall_work"] if walls else []))
+                         + ["collision_rate"] + walls + (["wall_work"] if walls else [])
+                         + (["potential_energy"] if self._gravity else []))
 
     def state_dict(self) -> dict:
         """What a resumed run needs to continue the log exactly: the previous sample (time,
@@ -444,6 +447,8 @@ class ThermoLog(Observer):
                     on_walls = ((impulse - j0) / (dt * area[:, None])).ravel()
         self._prev = (time, coll, virial, temp, impulse)
         walls = (*map(float, on_walls), float(sim.wall_work.sum())) if self._walled else ()
+        if self._gravity:
+            walls = (*walls, sim.potential_energy)
         self._rows.append((time, coll, 2.0 * coll / n, temp, *map(float, t_species), ke,
                            pressure, z, a2, sim.dissipated_energy, *map(float, p), rate, *walls))
 

@@ -33,6 +33,11 @@ and a particle of radius a meets the walls at x = a and x = L − a; the next wa
 particle competes with the next pair collision, and a hit sets the normal velocity component by
 the wall's :meth:`~edmd.boundary.WallModel.reflect`. Hits are recorded separately from the
 collisions (``wall_hits``) with the momentum and energy each wall received.
+
+Gravity (``gravity``, d numbers, along walled axes): every particle flies on its parabola
+r + v t + g t²/2; pair collision times are those of the straight relative motion, and a wall
+hit is the smaller positive root of the quadratic of the particle's height (textbook formula,
+independent of the engine's falling frame).
 """
 
 from __future__ import annotations
@@ -125,8 +130,22 @@ def collision_times(dr: np.ndarray, dv: np.ndarray, sigma: np.ndarray) -> np.nda
     return np.where(hit, dt, np.inf)
 
 
+def _parabola_hits(c, w, a):
+    """For each particle, the smallest τ > 0 with c + w τ + a τ²/2 = 0 where the height c
+    (< 0 inside) rises through 0, i.e. with c' + ... > 0 there; inf if none. The textbook
+    roots (−w ± √(w² − 2 a c)) / a, the one where the height crosses upwards."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        disc = w * w - 2.0 * a * c
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        roots = np.stack([(-w - root) / a, (-w + root) / a])
+        rising = w[None, :] + a * roots > 0  # the height's rate at the root
+        ok = (roots > 1e-12 * (1 + np.abs(roots))) & rising & np.isfinite(roots)
+        out = np.where(ok, roots, np.inf).min(axis=0)
+    return np.where(c >= 0, np.where(w > 0, 0.0, out), out)
+
+
 def run(state: State, restitution=1.0, collisions: int | None = None,
-        time: float | None = None, boundaries=None) -> ReferenceResult:
+        time: float | None = None, boundaries=None, gravity=None) -> ReferenceResult:
     """Brute-force event-driven dynamics from ``state`` (taken at time 0; not modified).
 
     Parameters
@@ -137,6 +156,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     time : stop at this absolute time (simulation units, from 0): the state is advanced by free
         flight to exactly ``time``; collisions at times <= ``time`` are processed, later ones not
     boundaries : walls of the box (deterministic kinds), as for :class:`edmd.Simulation`
+    gravity : a uniform field g (d numbers) along walled axes, as for :class:`edmd.Simulation`
 
     At least one of ``collisions`` and ``time`` must be given; the run stops at whichever comes
     first. Returns a :class:`ReferenceResult`.
@@ -161,6 +181,9 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     walled = np.zeros(dim, bool)
     walled[list(bounds.axes(dim))] = True
     box = state.box.copy()
+    field = np.zeros(dim) if gravity is None else np.asarray(gravity, np.float64)
+    if np.any((field != 0) & ~walled):
+        raise InvalidParameterError("gravity needs walls along its axes")
     # the minimum image applies on periodic axes only (a period of inf leaves a walled axis)
     period = np.where(walled, np.inf, box)
     m = state.masses.copy()
@@ -192,7 +215,9 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
 
     while collisions is None or len(times) < collisions:
         # ---- earliest collision over all pairs and the 3^d images around the minimum image
-        r_now = r + v * (t - t_ref)
+        r_now = r + v * (t - t_ref) + 0.5 * field * (t - t_ref) ** 2
+        v = v + field * (t - t_ref)
+        r, t_ref = r_now, t
         dr0 = r_now[iu] - r_now[ju]
         dr0 -= np.where(walled, 0.0, box * np.round(dr0 / period))
         dv = v[iu] - v[ju]
@@ -211,9 +236,14 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         # ---- the earliest wall hit (taken if it comes before any collision in the horizon)
         tw, hit = math.inf, None
         for k in np.flatnonzero(walled):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_up = np.where(v[:, k] > 0, (box[k] - radius - r_now[:, k]) / v[:, k], np.inf)
-                t_dn = np.where(v[:, k] < 0, (radius - r_now[:, k]) / v[:, k], np.inf)
+            if field[k] != 0:
+                t_up = _parabola_hits(r_now[:, k] - (box[k] - radius), v[:, k], field[k])
+                t_dn = _parabola_hits(radius - r_now[:, k], -v[:, k], -field[k])
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t_up = np.where(v[:, k] > 0, (box[k] - radius - r_now[:, k]) / v[:, k],
+                                    np.inf)
+                    t_dn = np.where(v[:, k] < 0, (radius - r_now[:, k]) / v[:, k], np.inf)
             for upper, tt in ((1, t_up), (0, t_dn)):
                 tt = np.maximum(tt, 0.0)
                 p_w = int(np.argmin(tt))
@@ -221,7 +251,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
                     tw, hit = float(tt[p_w]), (p_w, int(k), upper)
         if hit is not None and tw < dt and tw <= horizon and (t_stop is None or t + tw <= t_stop):
             t = t + tw
-            r = r + v * (t - t_ref)
+            r = r + v * (t - t_ref) + 0.5 * field * (t - t_ref) ** 2
+            v = v + field * (t - t_ref)
             t_ref = t
             p_w, k, upper = hit
             inward = -1.0 if upper else 1.0
@@ -264,7 +295,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         empty_steps = 0
         # ---- advance everybody to the event, then collide pair (i, j)
         t = t_event
-        r = r + v * (t - t_ref)
+        r = r + v * (t - t_ref) + 0.5 * field * (t - t_ref) ** 2
+        v = v + field * (t - t_ref)
         t_ref = t
         i, j = int(iu[p]), int(ju[p])
         rij = r[i] - r[j]
@@ -281,7 +313,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         times.append(t)
         pairs.append((i, j))
 
-    r_final = r + v * (t - t_ref)
+    r_final = r + v * (t - t_ref) + 0.5 * field * (t - t_ref) ** 2
+    v = v + field * (t - t_ref)
     r_wrapped = wrap(r_final, box)
     images = state.images + np.round((r_final - r_wrapped) / box).astype(np.int64)
     final = State(r_wrapped, v, box, diam, m, images=images, check_overlaps=False)

@@ -889,6 +889,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
         rescale = resolved["derived"]["rescale_every_collisions"]
         sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale,
                          boundaries=cfg.boundary.boundaries(),
+                         gravity=cfg.boundary.gravity or None,
                          driving=cfg.model.driving_model(), seed=cfg.boundary.seed)
         rec = _Recorders(out_dir, cfg, n)
         if rec.snapshots is None:

@@ -36,16 +36,16 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 7: the arrays of version 6 and the driving (``Drive``, the kick clocks), the driving
-#: in the metadata; version 6 added the walls and the random stream
-CHECKPOINT_VERSION = 7
+#: version 8: the arrays of version 7 and the gravity; version 7 added the driving (``Drive``,
+#: the kick clocks), version 6 the walls and the random stream
+CHECKPOINT_VERSION = 8
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
-#: walls, version 6 no driving)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7)
+#: walls, version 6 no driving, version 7 no gravity)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -120,6 +120,32 @@ def _from_v5(data) -> None:
     if "wall_kind" not in data:
         data.update(_E.allocate(0, 0, 0, _E.Walls))
         data["rng"] = np.zeros(1, np.uint64)
+
+
+def _from_v7(data) -> None:
+    """Turn a version-7 (or converted older) checkpoint into version 8: no gravity."""
+    if "gravity" not in data and "box" in data:
+        data["gravity"] = np.zeros(np.asarray(data["box"]).shape, np.float64)
+
+
+def _gravity_vector(gravity, dim, boundaries) -> np.ndarray:
+    """The field g as d floats, checked: finite, and only along walled axes."""
+    if gravity is None:
+        return np.zeros(dim)
+    try:
+        g = np.array(gravity, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"gravity must be {dim} numbers, got {gravity!r}") from None
+    if g.shape != (dim,) or not np.all(np.isfinite(g)):
+        raise InvalidParameterError(f"gravity must be {dim} finite numbers, got {gravity!r}")
+    walled = set(boundaries.axes(dim))
+    floorless = [k for k in range(dim) if g[k] != 0 and k not in walled]
+    if floorless:
+        axes = "".join("xyz"[k] for k in floorless)
+        raise InvalidParameterError(
+            f"gravity along {axes} needs walls on that axis (a floor to stand on), e.g. "
+            f"boundaries={{{axes[0]!r}: edmd.Wall()}} and State.random(..., walls={axes!r})")
+    return g
 
 
 def _from_v6(data) -> None:
@@ -216,6 +242,9 @@ class Simulation:
         ``{"y": edmd.Wall()}``; default: periodic on every axis). Every particle must lie at
         least its radius inside a wall (``State.random(..., walls="y")`` places them so).
         Walls need the cell scheme.
+    gravity : a uniform field g, d numbers (e.g. ``(0, -1)``; default none). Only along axes
+        with walls (a floor to stand on); no ``rescale_every``. ``sim.potential_energy`` is
+        −Σ m g·r; kinetic plus potential energy changes only in collisions and wall hits.
     driving : energy input that makes a granular gas reach a steady state: an
         :class:`edmd.WhiteNoise` (random kicks; the cell scheme, no ``rescale_every``), or None.
     seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
@@ -228,8 +257,8 @@ class Simulation:
                  rescale_temperature: float | None = None, rebase_every: int | None = None,
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
                  scheme: str = "auto", shell: float | None = None,
-                 resort_every: int | None = None, boundaries=None, driving=None,
-                 seed: int = 0):
+                 resort_every: int | None = None, boundaries=None, gravity=None,
+                 driving=None, seed: int = 0):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
@@ -238,7 +267,7 @@ class Simulation:
         self._configure(_restitution.as_model(restitution), n, rescale_every,
                         rescale_temperature, rebase_every, collapse_collisions, collapse_rel_dt,
                         scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim,
-                        driving)
+                        driving, gravity)
         walled = bool(self.boundaries.axes(dim))
         if walled:
             hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
@@ -294,6 +323,7 @@ class Simulation:
         a["ncell"][:], a["cellw"][:] = ncell, cellw
         a["params"][:] = self.model.lower()[1]
         a["wall_kind"][:], a["wall_params"][:] = self.boundaries.lower(dim)
+        a["gravity"][:] = self.gravity
         a["rng"][:] = np.random.SeedSequence(_nonneg_int(seed, "seed")).generate_state(1, np.uint64)
         if driven:
             a["kick_params"][:] = self.driving.lower()
@@ -311,9 +341,10 @@ class Simulation:
 
     def _configure(self, model, n, rescale_every, rescale_temperature, rebase_every,
                    collapse_collisions, collapse_rel_dt, scheme, shell,
-                   resort_every, boundaries, dim, driving=None) -> None:
+                   resort_every, boundaries, dim, driving=None, gravity=None) -> None:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
+        self.gravity = _gravity_vector(gravity, dim, boundaries)
         if driving is not None and not isinstance(driving, _driving.WhiteNoise):
             raise InvalidParameterError(
                 f"driving must be None or an edmd.WhiteNoise, got {driving!r}")
@@ -339,6 +370,10 @@ class Simulation:
                 f"shell must be a number in (0, 10] (diameters), got {shell!r}")
         self.shell = float(shell)
         self.rescale_every = 0 if rescale_every is None else _nonneg_int(rescale_every, "rescale_every")
+        if self.rescale_every and np.any(self.gravity):
+            raise InvalidParameterError(
+                "rescale_every cannot be combined with gravity (the field sets its own energy "
+                "scale): drop rescale_every")
         if self.rescale_every and driving is not None:
             raise InvalidParameterError(
                 "rescale_every is for cooling runs; a driven gas reaches its own steady state "
@@ -379,7 +414,7 @@ class Simulation:
         becomes the time origin; the true time is that of the event that overflowed)."""
         a, fs = self._a, self._a["fs"]
         fs[_E.TRUE_NOW] = fs[_E.BASE] + fs[_E.SCALE] * fs[_E.T_NOW]
-        _loop.rebase(fs[_E.T_NOW], self._par, self.dim, self._cal, self._sc, self._ev)
+        _loop.rebase(fs[_E.T_NOW], self._par, self._grid, self._cal, self._sc, self._ev)
         _loop.wrap_records(self._par, a["box"])
         capacity = a["nbr"].shape[1]
         while True:
@@ -575,6 +610,14 @@ class Simulation:
         return self._per_wall("wall_hits", np.int64)
 
     @property
+    def potential_energy(self) -> float:
+        """−Σ m g·r of the positions now, r in [0, L) (0 without gravity; true units)."""
+        if not np.any(self.gravity):
+            return 0.0
+        pos = self.positions_now()
+        return float(-np.sum(self._user_order(self._a["mass"]) * (pos @ self.gravity)))
+
+    @property
     def kick_work(self) -> float:
         """Kinetic energy the random kicks have put in since the start (true units)."""
         return float(self._a["kick_work"][0])
@@ -603,9 +646,10 @@ class Simulation:
         """Positions synchronised to ``self.time`` (user's order), unwrapped: in [0, L) up to
         round-off in the cell scheme, up to shell/2 diameters outside it with neighbour lists;
         ``state`` wraps them exactly and counts the images."""
-        P, d = self._a["P"], self.dim
-        dt = self._a["fs"][_E.T_NOW] - P[:, _L.T]
-        return self._user_order(P[:, _L.X:_L.X + d] + P[:, _L.V:_L.V + d] * dt[:, None])
+        P, d, now = self._a["P"], self.dim, self._a["fs"][_E.T_NOW]
+        dt = now - P[:, _L.T]
+        fall = 0.5 * self._a["gravity"] * now * now  # the falling frame's offset
+        return self._user_order(P[:, _L.X:_L.X + d] + P[:, _L.V:_L.V + d] * dt[:, None] + fall)
 
     @property
     def state(self) -> State:
@@ -614,14 +658,16 @@ class Simulation:
         n, d = self.n, self.dim
         pos, vel, img = np.empty((n, d)), np.empty((n, d)), np.empty((n, d), np.int64)
         # one compiled pass, no temporaries: a read-out of 10⁷ particles costs only its result
-        _loop.read_state(self._par, self._grid.box, self._sc, pos, vel, img)
+        _loop.read_state(self._par, self._grid, self._sc, pos, vel, img)
         return State._trusted(pos, vel, a["box"].copy(), self._user_order(a["P"][:, _L.D]),
                               self._user_order(a["mass"]), img)
 
     @property
     def velocities(self) -> np.ndarray:
         """True velocities (user's order, a new array); cheaper than ``state``."""
-        return self._user_order(self._a["P"][:, _L.V:_L.V + self.dim] / self._a["fs"][_E.SCALE])
+        a = self._a
+        g_t = a["gravity"] * a["fs"][_E.T_NOW]  # the falling frame's velocity (0: no gravity)
+        return self._user_order((a["P"][:, _L.V:_L.V + self.dim] + g_t) / a["fs"][_E.SCALE])
 
     # ------------------------------------------------------------------ checkpoints
     def _meta(self) -> dict:
@@ -639,6 +685,7 @@ class Simulation:
             "scheme": self.scheme, "shell": self.shell, "resort_every": self.resort_every,
             "boundaries": self.boundaries.to_dict(),
             "driving": None if self.driving is None else self.driving.to_dict(),
+            "gravity": self.gravity.tolist(),
         }
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -692,6 +739,8 @@ class Simulation:
             _from_v5(data)
         if meta["version"] in (2, 3, 4, 5, 6):
             _from_v6(data)
+        if meta["version"] in (2, 3, 4, 5, 6, 7):
+            _from_v7(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):
@@ -718,7 +767,8 @@ class Simulation:
                            meta["collapse_rel_dt"], meta.get("scheme", "cells"),
                            meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0),
                            _boundary.Boundaries.from_dict(meta.get("boundaries", {})),
-                           int(meta["dim"]), _driving.driving_from_dict(meta.get("driving")))
+                           int(meta["dim"]), _driving.driving_from_dict(meta.get("driving")),
+                           meta.get("gravity"))
         except (KeyError, TypeError, ValueError) as exc:
             # InvalidParameterError is a ValueError: a setting no Simulation accepts
             raise CheckpointError(f"{path}: the checkpoint's run settings are invalid: "
@@ -734,6 +784,9 @@ class Simulation:
                 f"{path}: the boundaries {meta.get('boundaries', {})} do not lower to the "
                 f"walls the file's arrays hold ({data['wall_kind'].tolist()}, "
                 f"{data['wall_params'].tolist()}) in {dim}D")
+        if not np.array_equal(sim.gravity, data["gravity"]):
+            raise CheckpointError(f"{path}: the gravity {meta.get('gravity')} of the metadata "
+                                  f"is not the file's {data['gravity'].tolist()}")
         lowered = np.zeros(2) if sim.driving is None else sim.driving.lower()
         if (not np.array_equal(lowered, data["kick_params"])
                 or (sim.driving is None) != (data["kick_at"].shape[0] == 0)):

@@ -142,8 +142,12 @@ def on_collision(i, p, te, par, grid, ev, sc, model, lim):
     tlast[i] = now_true
     tlast[p] = now_true
     if lim.collapse_collisions > 0:
-        # time scale in true units: smallest diameter over the rms speed
-        vrms = np.sqrt(2.0 * max(fs[ENERGY], 0.0) / fs[MASS]) * inv_scale
+        # time scale in true units: smallest diameter over the rms speed (under gravity,
+        # where the energy sum holds potential energy too, the speed of a fall by dmin)
+        if grid.g_norm > 0.0:
+            vrms = np.sqrt(grid.g_norm * fs[DMIN])
+        else:
+            vrms = np.sqrt(2.0 * max(fs[ENERGY], 0.0) / fs[MASS]) * inv_scale
         tiny = lim.collapse_rel_dt * fs[DMIN] / max(vrms, 1e-300)
         if since_i < tiny:
             burst[i] += 1
@@ -196,7 +200,7 @@ def on_rare(i, code, te, par, grid, nb, ev, sc, model):
         sc.ist[REBUILDS] += 1
         return -1, (NOTHING if rebuild(i, par, grid, nb) else OVERFLOW)
     if kind == WALL:
-        if not on_wall(WALL_CODE - code, i, par, grid.box, grid.walls, sc, model.drive.rng):
+        if not on_wall(WALL_CODE - code, i, te, par, grid, sc, model.drive.rng):
             sc.ist[STALE] += 1
         return -1, NOTHING
     return on_kick(i, te, par, ev, sc, model.drive, grid.box.shape[0]), NOTHING

@@ -15,6 +15,7 @@ from numba import njit
 from .cells import build_cells
 from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, advance, dispatch, listed
 from .geometry import wrap_into_box, wrap_particle
+from .gravity import to_lab
 from .jit import kernel
 from .layout import T, V, X
 from .neighbours import build_all
@@ -65,7 +66,7 @@ def wrap_records(par, box):
 
 
 @kernel()
-def rebase(t, par, dim, cal, sc, ev):
+def rebase(t, par, grid, cal, sc, ev):
     """Move every particle to engine time t and make t the new time origin.
 
     Keeps clocks small so that positions keep full precision over long runs. Event times shift
@@ -74,8 +75,12 @@ def rebase(t, par, dim, cal, sc, ev):
     """
     shift_keys(cal, t)
     P = par.P
+    dim = grid.box.shape[0]
     for i in range(P.shape[0]):
         advance(i, t, P, dim)
+        if grid.g_norm > 0.0:
+            # the falling frame of the new origin is the lab at t
+            to_lab(P, i, grid.gravity, t, dim)
         P[i, T] = 0.0
     kick_at = ev.kick_at
     for i in range(kick_at.shape[0]):
@@ -86,22 +91,25 @@ def rebase(t, par, dim, cal, sc, ev):
 
 
 @kernel()
-def read_state(par, box, sc, pos, vel, img):
+def read_state(par, grid, sc, pos, vel, img):
     """The state at the engine's time, in the user's particle order (row ``order[k]`` for engine
     particle k), without temporaries: ``pos`` wrapped into [0, L) with the crossings counted
     into ``img`` (by the same :func:`wrap_into_box` as :class:`edmd.state.State`), ``vel`` the
     true velocities (engine velocities / S)."""
-    P, images, order = par.P, par.images, par.order
+    P, images, order, g = par.P, par.images, par.order, grid.gravity
     t = sc.fs[T_NOW]
     scale = sc.fs[SCALE]
+    box = grid.box
     dim = box.shape[0]
+    tt = 0.5 * t * t
     for k in range(P.shape[0]):
         u = order[k]
         dt = t - P[k, T]
         for a in range(dim):
-            pos[u, a] = P[k, X + a] + P[k, V + a] * dt
+            # lab = falling frame + g t²/2, + g t (g = 0 without gravity)
+            pos[u, a] = P[k, X + a] + P[k, V + a] * dt + g[a] * tt
             img[u, a] = images[k, a]
-            vel[u, a] = P[k, V + a] / scale
+            vel[u, a] = (P[k, V + a] + g[a] * t) / scale
     wrap_into_box(pos, img, box)
 
 
@@ -209,12 +217,12 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
             # whole-system operations at collision counts, so that chunked runs agree
             nc = ist[COLLISIONS]
             if rescale_every > 0 and nc % rescale_every == 0:
-                rebase(te, par, dim, cal, sc, ev)
+                rebase(te, par, grid, cal, sc, ev)
                 rescale(lim.rescale_temperature, par, dim, sc)
                 predict_all(0.0, par, grid, nb, ev, cal)
                 continue
             if rebase_every > 0 and nc % rebase_every == 0:
-                rebase(te, par, dim, cal, sc, ev)
+                rebase(te, par, grid, cal, sc, ev)
                 te = 0.0
             if lim.resort_every > 0 and nc % lim.resort_every == 0:
                 # the driver re-sorts the storage (engine.storage) after the re-prediction

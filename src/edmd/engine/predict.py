@@ -10,6 +10,7 @@ from .cells import crossing_time
 from .drive import driven
 from .events import KICK_CODE, REBUILD_CODE, crossing_code, listed, wall_code
 from .geometry import collision_time
+from .gravity import crossing_time_falling, wall_time_falling
 from .jit import kernel
 from .layout import D, T, V, X
 from .neighbours import predict_listed
@@ -134,11 +135,18 @@ def predict(i, t, particles, grid, events):
     vzi = P[i, V + 2] if three else 0.0
     di = P[i, D]
     _visit_cells(False, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, 0.0, 0)
-    best, wall = crossing_time(P, grid.cellc, i, grid.cellw, grid.skin)
+    if grid.g_norm > 0.0:
+        best, wall = crossing_time_falling(P, grid.cellc, i, grid.cellw, grid.skin,
+                                           grid.gravity, t)
+    else:
+        best, wall = crossing_time(P, grid.cellc, i, grid.cellw, grid.skin)
     partner = crossing_code(wall)
     if walled(grid.walls):
         # a wall is always met before the crossing of the edge cell's outer face behind it
-        tw, w = wall_time(P, i, grid.box, grid.walls)
+        if grid.g_norm > 0.0:
+            tw, w = wall_time_falling(P, i, grid.box, grid.walls, grid.gravity, t)
+        else:
+            tw, w = wall_time(P, i, grid.box, grid.walls)
         if tw < best:
             best = tw
             partner = wall_code(w)

@@ -69,9 +69,11 @@ class Grid(NamedTuple):
     head: np.ndarray    # (cells,) first particle of each cell (-1: empty)
     nxt: np.ndarray     # (N,) next particle in the cell (-1: last)
     prv: np.ndarray     # (N,) previous particle in the cell (-1: first)
+    gravity: np.ndarray  # (d,) float64 the uniform field g (zeros: none; edmd.engine.gravity)
     skin: float         # crossing skin (derived from cellw and the diameters, not stored)
     period: np.ndarray  # (d,) the image shift across each axis: box[k], NaN on walled axes
                         # (derived, not stored): a pair "across" a wall then never meets
+    g_norm: float       # |g| (derived): 0 without gravity, the kernels' test for it
     walls: "Walls"      # the box's walls (no rows: a periodic box)
 
 
@@ -184,6 +186,7 @@ FIELDS = (
     Field("head", Grid, INDEX, ("cells",), fill=-1),
     Field("nxt", Grid, INDEX, ("n",), fill=-1),
     Field("prv", Grid, INDEX, ("n",), fill=-1),
+    Field("gravity", Grid, np.float64, ("dim",)),
     Field("wall_kind", Walls, np.int64, ("walls",)),
     Field("wall_params", Walls, np.float64, ("walls", 2)),
     Field("wall_impulse", Walls, np.float64, ("walls",)),
@@ -296,7 +299,8 @@ def groups(arrays: dict, skin: float, kind: int, delta: float):
 
     nb = Neighbours(*members(Neighbours), delta)
     walls = Walls(*members(Walls))
-    grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]), walls)
+    grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]),
+                float(np.sqrt(np.sum(arrays["gravity"] ** 2))), walls)
     return (Particles(*members(Particles)), grid, nb,
             Events(*members(Events)), Calendar(*members(Calendar)),
             Scalars(*members(Scalars)), Model(kind, *members(Model), Drive(*members(Drive))))

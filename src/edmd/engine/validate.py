@@ -34,6 +34,8 @@ The invariants, by group (see the modules named):
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
   particle's centre at least its radius inside a wall; the collision counts then sum to twice
   the collisions plus the wall hits (a hit renews the particle's stamp) plus twice the kicks.
+* Gravity (:mod:`~edmd.engine.gravity`): finite, along walled axes only, velocity scale 1;
+  positions are checked in the lab (records are in the falling frame).
 * Drive (:mod:`~edmd.engine.drive`): without kick clocks, zero parameters and kicks; with them,
   positive strength and rate, clocks not before now, ``engine_of`` the inverse of ``order``.
 
@@ -281,7 +283,9 @@ def _cells(a, n, dim):
     # neighbour scheme by its list centre
     skin = 0.0 if listed else cell_skin(cellw, diam.max())
     for k in range(dim):
-        x = a["centre"][:, k] if listed else a["P"][:, X + k]
+        # (under gravity the records are in the falling frame: the lab is ½ g T² away)
+        x = (a["centre"][:, k] if listed
+             else a["P"][:, X + k] + 0.5 * a["gravity"][k] * a["P"][:, T] ** 2)
         inside = x - cellc[:, k] * cellw[k]  # in [-skin, cellw + skin]
         tol = 1e-6 * cellw[k]
         low, high = -skin - tol, cellw[k] + skin + tol
@@ -470,8 +474,9 @@ def _walls(a, n, dim):
         return "arrays 'wall_impulse' and 'wall_hits' must be >= 0"
     P, box = a["P"], a["box"]
     dt = a["fs"][T_NOW] - P[:, T]
+    now = a["fs"][T_NOW]
     for k in np.flatnonzero(kind[0::2]):
-        x = P[:, X + k] + P[:, V + k] * dt
+        x = P[:, X + k] + P[:, V + k] * dt + 0.5 * a["gravity"][k] * now * now
         r = 0.5 * P[:, D]
         slack = _ROUND * (1.0 + box[k])
         out = (x < r - slack) | (x > box[k] - r + slack)
@@ -479,6 +484,19 @@ def _walls(a, n, dim):
             i = _at(out)
             return (f"particle {i} reaches through a wall of axis {k}: its centre is at {x[i]}, "
                     f"closer than its radius {r[i]} to 0 or {box[k]}")
+    return None
+
+
+def _gravity(a, n, dim):
+    g = a["gravity"]
+    p = _finite("gravity", g)
+    if p:
+        return p
+    walled = a["wall_kind"][0::2] != 0 if a["wall_kind"].shape[0] else np.zeros(dim, bool)
+    if np.any((g != 0) & ~walled):
+        return f"array 'gravity' = {g.tolist()} points along an axis without walls"
+    if np.any(g != 0) and a["fs"][SCALE] != 1.0:
+        return "a run with gravity has velocity scale 1 (it never rescales)"
     return None
 
 
@@ -521,7 +539,7 @@ def check_state(arrays: dict, n: int, dim: int) -> str | None:
     if not 1 <= n < np.iinfo(INDEX).max:
         return f"n = {n}: the engine holds 1 to {np.iinfo(INDEX).max - 1} particles" + _FIX
     for part in (_scalars, _grid, _particles, _neighbours, _cells, _events, _calendar, _model,
-                 _walls, _drive):
+                 _walls, _drive, _gravity):
         problem = part(arrays, n, dim)
         if problem:
             return problem + _FIX

@@ -103,15 +103,17 @@ def reflect(kind, params, vn, m, scale, rng):
 
 
 @kernel(inline="always")
-def on_wall(w, i, par, box, walls, sc, rng):
-    """Particle i (synchronised to the event) hits wall w: its velocity changes by the wall's
-    rule, the wall's momentum, energy and hit sums grow, and its collision count (the stamp of
-    the other particles' events with it) too. False (nothing changed) if, by round-off, it is
-    not moving into the wall."""
+def on_wall(w, i, te, par, grid, sc, rng):
+    """Particle i (synchronised to the event at engine time te) hits wall w: its velocity
+    changes by the wall's rule, the wall's momentum, energy and hit sums grow, and its collision
+    count (the stamp of the other particles' events with it) too. False (nothing changed) if,
+    by round-off, it is not moving into the wall. Under gravity the rule acts on the lab
+    velocity u + g te (:mod:`edmd.engine.gravity`)."""
     P, mass = par.P, par.mass
+    box, walls, g = grid.box, grid.walls, grid.gravity
     k = w // 2
     inward = 1.0 - 2.0 * (w % 2)
-    vn = P[i, V + k] * inward
+    vn = (P[i, V + k] + g[k] * te) * inward
     if vn >= 0.0:
         return False
     fs = sc.fs
@@ -120,17 +122,19 @@ def on_wall(w, i, par, box, walls, sc, rng):
     kind = walls.kind[w]
     before = 0.0
     for a in range(box.shape[0]):
-        before += P[i, V + a] * P[i, V + a]
+        va = P[i, V + a] + g[a] * te
+        before += va * va
     out = reflect(kind, walls.params[w], vn, m, scale, rng)
-    P[i, V + k] = out * inward
+    P[i, V + k] = out * inward - g[k] * te
     if kind == KIND_THERMAL:
         spread = np.sqrt(walls.params[w, 0] / m) * scale
         for a in range(box.shape[0]):
             if a != k:
-                P[i, V + a] = spread * gaussian(rng)
+                P[i, V + a] = spread * gaussian(rng) - g[a] * te
     after = 0.0
     for a in range(box.shape[0]):
-        after += P[i, V + a] * P[i, V + a]
+        va = P[i, V + a] + g[a] * te
+        after += va * va
     gained = 0.5 * m * (after - before)
     fs[ENERGY] += gained
     inv = 1.0 / scale

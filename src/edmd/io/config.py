@@ -451,9 +451,13 @@ class BoundaryConfig(BaseModel):
                             json_schema_extra={"example_value": {
                                 "lower": {"kind": "thermal", "temperature": 2.0},
                                 "upper": {"kind": "wall", "restitution": 1.0}}})
+    gravity: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
+        [], description="a uniform field g, dim numbers, along walled axes only (e.g. "
+                        "[0.0, -1.0] with walls on y); empty = none",
+        json_schema_extra={"example_value": [0.0, -1.0]})
     seed: int = Field(0, ge=0, le=2**63 - 1,
-                      description="seed of the random draws of thermal walls (part of every "
-                                  "checkpoint: a resumed run draws the same numbers)")
+                      description="seed of the random draws of thermal walls and kicks (part "
+                                  "of every checkpoint: a resumed run draws the same numbers)")
 
     def boundaries(self):
         """The :class:`edmd.Boundaries` this table describes."""
@@ -562,6 +566,19 @@ class Config(BaseModel):
             raise _conflict("run.rescale_every",
                             "rescale_every is for cooling runs; a driven gas (model.driving) "
                             "reaches its own steady state: set it to 0")
+        g = self.boundary.gravity
+        if g and len(g) != self.system.dim:
+            raise _conflict("boundary.gravity", f"gravity needs {self.system.dim} numbers "
+                                                f"(dim = {self.system.dim}), got {len(g)}")
+        floorless = [a for a, x in zip("xyz", g) if x != 0 and getattr(self.boundary, a)
+                     == "periodic"]
+        if floorless:
+            raise _conflict("boundary.gravity",
+                            f"gravity along {''.join(floorless)} needs walls on that axis (a "
+                            f"floor), e.g. {floorless[0]} = \"wall\"")
+        if any(g) and self.run.rescale_every > 0:
+            raise _conflict("run.rescale_every", "rescale_every cannot be combined with "
+                                                 "gravity: set it to 0")
         if self.system.dim == 2 and self.boundary.z != "periodic":
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")
