@@ -53,6 +53,7 @@ Examples:
   edmd analyze runs/a                     fits and figures -> runs/a/analysis.json
   edmd movie runs/a --color density       runs/a/movie.mp4 and movie.gif
   edmd report runs/a                      runs/a/report.html, self-contained
+  edmd view runs/a                        watch it continue live in the browser
   edmd demo                               the demo study and its HTML report
   edmd info                               versions, Numba cache, CPU
 
@@ -436,6 +437,50 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine() or "unknown"
+
+
+@cli.command("view", short_help="Watch a run live in the browser.", context_settings=CONTEXT,
+             epilog="""\b
+Examples:
+  edmd view run.toml                      a new run from the config, in memory
+  edmd view runs/a --port 8800            continue runs/a; what you watch is written to it
+  edmd view run.toml --set system.n=10000 --color density""")
+@click.argument("source", type=click.Path(exists=True))
+@click.option("--port", "-p", type=click.IntRange(0, 65535), default=0,
+              help="Port to serve on (default: a free one, printed).")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to bind. Only 127.0.0.1 keeps the page on this machine; any other "
+                   "lets other machines reach it (they still need the token in the URL).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a key of a CONFIG, as `edmd run --set` does. Repeatable.")
+@click.option("--color", type=click.Choice(["speed", "density", "species"]), default="speed",
+              show_default=True, help="Colour disks by |v - V_cm|/sqrt(T), local density or "
+                                      "species (changeable in the page).")
+@click.option("--collisions-per-frame", type=click.IntRange(min=1), default=None,
+              help="Pair collisions between two frames (default N/100; changeable in the page).")
+@click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
+@click.option("--quiet", "-q", is_flag=True, help="Print only the page's address and errors.")
+def view_cmd(source, port, host, overrides, color, collisions_per_frame, open_browser, quiet):
+    """Run the config SOURCE, or continue the run directory SOURCE, and serve a live view:
+    the particles to scale (3D: the slice z = Lz/2), T against c with Haff's law, the |v|^2
+    histogram with its Maxwell-Boltzmann fit, a2, and controls (pause, speed, epsilon for a
+    new run from the current state, colour, PNG snapshot, stop).
+
+    The address printed holds a random token; requests without it are refused. Closing the
+    page, its stop button or Ctrl-C end the view. A run directory is left resumable and
+    continued to the point watched (recomputed bit for bit by `edmd resume`); a config's run
+    is not written anywhere. Needs pip install 'edmd[view]'.
+    """
+    from .view.launch import view_path
+
+    _setup_logging(quiet)
+    result = view_path(source, host=host, port=port, overrides=list(overrides), color=color,
+                       collisions_per_frame=collisions_per_frame, open_browser=open_browser,
+                       quiet=quiet)
+    if result.written is not None:
+        _finish(result.written, quiet)
+    elif not quiet:
+        click.echo(f"edmd view: stopped at {result.collisions} collisions, t = {result.time:.6g}")
 
 
 from .sweep_cli import sweep_cmd, sweep_report_cmd  # noqa: E402  (commands defined there)
