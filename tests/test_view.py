@@ -1,32 +1,16 @@
-"""The live view without a browser: frames, the session's controls, the server's token check,
-a run directory left resumable and bit-identical after a view, and the notebook widget."""
+"""The live view without a browser or a server: frames, the session's controls, the notebook
+widget. (The server and `edmd view` are in test_view_server.py, the page in
+test_view_browser.py.)"""
 
-import asyncio
-import json
-import threading
 import time
 
 import numpy as np
 import pytest
+from conftest import small_state
 
 import edmd
-from conftest import small_state
 from edmd.view.frames import decode_frame, encode_frame
 from edmd.view.session import ViewSession
-
-CONFIG = """\
-[system]
-n = 200
-packing_fraction = 0.2
-seed = 3
-[model]
-restitution = 0.9
-[run]
-collisions_per_particle = 2
-[record]
-thermo_every = 0.5
-snapshot_every = 1
-"""
 
 
 def wait_for(predicate, timeout=30.0, what="condition"):
@@ -116,150 +100,6 @@ def test_session_stops_at_the_runs_length():
         assert sim.collisions == 100 and session.ended_at_target
     finally:
         session.close()
-
-
-# ------------------------------------------------------------------------------ the server
-aiohttp = pytest.importorskip("aiohttp", reason="the live view's server needs aiohttp: "
-                                                 "pip install 'edmd[view]'")
-
-
-async def _start_server(session, token="secret-token", close_grace=0.2):
-    from edmd.view.server import ViewServer
-
-    server = ViewServer(session, token, close_grace=close_grace)
-    ready = asyncio.get_running_loop().create_future()
-    task = asyncio.ensure_future(server.run("127.0.0.1", 0, on_ready=ready.set_result))
-    return server, task, await ready
-
-
-def test_server_refuses_requests_without_the_token():
-    sim = edmd.Simulation(small_state(2), restitution=1.0)
-    session = ViewSession(sim, max_fps=1000)
-
-    async def main():
-        server, task, url = await _start_server(session)
-        assert url.startswith("http://127.0.0.1:") and url.endswith("/secret-token/")
-        root = url.rsplit("/secret-token/", 1)[0]
-        async with aiohttp.ClientSession() as client:
-            for path in ("/", "/ws", "/static/page.js", "/secret-tokeX/", "/secret-tokeX/ws",
-                         "/secret/ws", "/favicon.ico", "/x/secret-token/"):
-                async with client.get(root + path) as r:
-                    assert r.status == 403, path
-            with pytest.raises(aiohttp.WSServerHandshakeError):
-                await client.ws_connect(root + "/wrong/ws")
-            async with client.get(url) as r:
-                assert r.status == 200 and "page.js" in await r.text()
-                assert r.headers["Referrer-Policy"] == "no-referrer"
-            async with client.get(url + "static/draw.js") as r:
-                assert r.status == 200
-            async with client.ws_connect(url + "ws") as ws:
-                hello = json.loads((await ws.receive()).data)
-                assert hello["type"] == "hello" and hello["n"] == sim.n
-                await ws.send_str(json.dumps({"type": "stop"}))
-        await asyncio.wait_for(task, 30)
-
-    try:
-        asyncio.run(main())
-    finally:
-        session.close()
-
-
-def test_server_frames_are_binary_and_flow_controlled():
-    sim = edmd.Simulation(small_state(2), restitution=1.0)
-    session = ViewSession(sim, collisions_per_frame=20, max_fps=1000)
-
-    async def main():
-        server, task, url = await _start_server(session)
-        async with aiohttp.ClientSession() as client:
-            async with client.ws_connect(url + "ws") as ws:
-                numbers = []
-                while len(numbers) < 5:
-                    msg = await asyncio.wait_for(ws.receive(), 30)
-                    if msg.type == aiohttp.WSMsgType.BINARY:
-                        numbers.append(decode_frame(msg.data)["number"])
-                        await ws.send_str('{"type": "ack"}')
-                assert numbers == sorted(numbers) and len(set(numbers)) == 5
-                # the last ack lets one more frame go; without an ack for it nothing more is
-                # sent: the page sets the pace
-                while (await asyncio.wait_for(ws.receive(), 30)).type != aiohttp.WSMsgType.BINARY:
-                    pass
-                with pytest.raises(asyncio.TimeoutError):
-                    while True:
-                        msg = await asyncio.wait_for(ws.receive(), 0.5)
-                        assert msg.type != aiohttp.WSMsgType.BINARY
-        # the last page closed: the server ends after its grace time
-        await asyncio.wait_for(task, 30)
-
-    try:
-        asyncio.run(main())
-    finally:
-        session.close()
-
-
-def _run(tmp_path, name, extra=()):
-    from edmd.runner import run_directory
-
-    (tmp_path / "run.toml").write_text(CONFIG)
-    return run_directory(str(tmp_path / "run.toml"), str(tmp_path / name), quiet=True,
-                         overrides=list(extra))
-
-
-def test_view_of_a_run_directory_writes_back_what_was_watched(tmp_path):
-    """The view continues a run directory past its length; at the stop the directory holds
-    the run to exactly the point watched, bit for bit the same as a run straight there, and
-    stays resumable."""
-    from edmd.runner import resume_directory
-    from edmd.simulation import Simulation
-    from edmd.view.launch import view_path
-
-    _run(tmp_path, "a")
-    urls, results = [], []
-    thread = threading.Thread(target=lambda: results.append(view_path(
-        str(tmp_path / "a"), on_ready=urls.append, quiet=True, collisions_per_frame=37,
-        close_grace=0.2)))
-    thread.start()
-
-    async def watch():
-        async with aiohttp.ClientSession() as client:
-            async with client.ws_connect(urls[0] + "ws") as ws:
-                hello = json.loads((await ws.receive()).data)
-                assert hello["status"]["paused"]  # the run is at its length: shown, paused
-                await ws.send_str('{"type": "resume"}')
-                frames = 0
-                while frames < 6:
-                    msg = await asyncio.wait_for(ws.receive(), 30)
-                    if msg.type == aiohttp.WSMsgType.BINARY:
-                        frames += 1
-                        await ws.send_str('{"type": "ack"}')
-                await ws.send_str('{"type": "stop"}')
-
-    wait_for(lambda: urls, what="the server")
-    asyncio.run(watch())
-    thread.join(60)
-    assert not thread.is_alive()
-    result = results[0]
-    assert result.written is not None and result.written.status == "finished"
-    watched = result.collisions
-    assert watched > 200 and result.written.collisions == watched
-
-    # the same run straight to that length
-    _run(tmp_path, "b", [f"run.collisions={watched}"])
-    a = Simulation.load(tmp_path / "a" / "checkpoint.npz").state
-    b = Simulation.load(tmp_path / "b" / "checkpoint.npz").state
-    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.velocities, b.velocities)
-    assert (tmp_path / "a" / "thermo.csv").read_text() == (tmp_path / "b" / "thermo.csv").read_text()
-    # and resumable as any run
-    more = resume_directory(str(tmp_path / "a"), collisions=watched + 100, quiet=True)
-    assert more.status == "finished" and more.collisions == watched + 100
-
-
-def test_view_of_a_config_writes_nothing(tmp_path):
-    from edmd.view.launch import open_source
-
-    (tmp_path / "run.toml").write_text(CONFIG)
-    source = open_source(str(tmp_path / "run.toml"), ["system.n=150"])
-    assert source.sim.n == 150 and source.run_dir is None and source.target_collisions == 150
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.toml"]
 
 
 # ------------------------------------------------------------------------------ the widget

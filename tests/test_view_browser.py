@@ -12,17 +12,12 @@ import base64
 import io
 import json
 import os
-import re
-import select
-import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
-
 from test_report_browser import CDP, _chromium
+from test_view_server import ViewProcess
 
 pytest.importorskip("aiohttp", reason="edmd view needs aiohttp: pip install 'edmd[view]'")
 
@@ -36,42 +31,6 @@ restitution = 0.95
 [run]
 collisions_per_particle = 100000
 """
-
-
-class ViewProcess:
-    """`edmd view CONFIG` in a subprocess; ``url`` is the address it printed."""
-
-    def __init__(self, tmp_path, n, *args):
-        (tmp_path / "view.toml").write_text(CONFIG.format(n=n))
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "edmd.cli", "view", "view.toml", *args], cwd=tmp_path,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.url = None
-        deadline = time.monotonic() + 180  # a cold Numba cache compiles first
-        out = ""
-        while self.url is None:
-            if time.monotonic() > deadline or self.proc.poll() is not None:
-                self.stop()
-                raise AssertionError(f"edmd view printed no address: {out}"
-                                     f"{self.proc.stderr.read()}")
-            ready, _, _ = select.select([self.proc.stdout], [], [], 1.0)
-            if ready:
-                line = self.proc.stdout.readline()
-                out += line
-                m = re.search(r"(http://127\.0\.0\.1:\d+/\S+/)", line)
-                if m:
-                    self.url = m.group(1)
-
-    def interrupt(self, timeout=60):
-        """Ctrl-C; returns (exit code, stdout, stderr)."""
-        self.proc.send_signal(signal.SIGINT)
-        out, err = self.proc.communicate(timeout=timeout)
-        return self.proc.returncode, out, err
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.communicate()
 
 
 class Page:
@@ -145,7 +104,8 @@ def chromium():
 
 
 def test_view_page_draws_pauses_and_resumes(tmp_path, chromium):
-    view = ViewProcess(tmp_path, 2000, "--collisions-per-frame", "200")
+    (tmp_path / "view.toml").write_text(CONFIG.format(n=2000))
+    view = ViewProcess(tmp_path, "view.toml", "--collisions-per-frame", "200")
     cdp = CDP(chromium, str(tmp_path / "chrome-profile"))
     try:
         page = Page(cdp, view.url)
@@ -198,7 +158,8 @@ def test_view_page_draws_pauses_and_resumes(tmp_path, chromium):
 def test_view_frame_rate_for_ten_thousand_disks(tmp_path, chromium):
     """Frames drawn per second by the page for 10^4 disks (100 collisions per frame), over
     10 s of wall time; the number is printed (pytest -s) and must reach 20."""
-    view = ViewProcess(tmp_path, 10_000)
+    (tmp_path / "view.toml").write_text(CONFIG.format(n=10_000))
+    view = ViewProcess(tmp_path, "view.toml")
     cdp = CDP(chromium, str(tmp_path / "chrome-profile"))
     try:
         page = Page(cdp, view.url)
@@ -215,3 +176,63 @@ def test_view_frame_rate_for_ten_thousand_disks(tmp_path, chromium):
         view.interrupt()
         view.stop()
     assert fps >= 20.0
+
+
+_WIDGET_PROBE = """(async () => {
+  const bytes = (b64) => Uint8Array.from(atob(b64), (ch) => ch.charCodeAt(0));
+  const mod = await import(URL.createObjectURL(new Blob([%(esm)s], {type: "text/javascript"})));
+  const traits = {hello: %(hello)s, status: %(status)s, stats: %(stats)s,
+                  frame: new DataView(bytes(%(frame1)s).buffer)};
+  const handlers = {}, sent = [];
+  const model = {get: (k) => traits[k], on: (ev, cb) => { handlers[ev] = cb; },
+                 send: (m) => sent.push(m)};
+  const el = document.createElement("div");
+  document.body.appendChild(el);
+  mod.default.render({model, el});
+  const canvas = el.querySelector("canvas.particles");
+  const ink = () => {
+    const px = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+    let n = 0;
+    for (let i = 0; i < px.length; i += 4) if (px[i] < 200 || px[i + 1] < 200) n++;
+    return n;
+  };
+  const first = ink();
+  traits.frame = new DataView(bytes(%(frame2)s).buffer);
+  handlers["change:frame"]();
+  el.querySelector(".pause").click();
+  return JSON.stringify({sent, first, second: ink(), width: canvas.width});
+})()"""
+
+
+def test_widget_module_renders_in_chromium(tmp_path, chromium):
+    """The widget's ES module (draw.js + widget.js, as anywidget gets it) against a stand-in
+    for the widget model: it draws both frames, acknowledges them, sends controls."""
+    pytest.importorskip("anywidget", reason="the notebook widget needs anywidget: "
+                                            "pip install 'edmd[view]'")
+    import edmd
+    from edmd.view.widget import SimulationWidget
+
+    sim = edmd.Simulation(edmd.State.random(n=500, dim=2, packing_fraction=0.3, seed=1), 0.9)
+    widget = SimulationWidget(sim)
+    frame1 = base64.b64encode(widget.frame).decode()
+    sim.run(collisions=500)
+    widget.refresh()
+    frame2 = base64.b64encode(widget.frame).decode()
+    probe = _WIDGET_PROBE % {"esm": json.dumps(widget._esm), "hello": json.dumps(widget.hello),
+                             "status": json.dumps(widget.status),
+                             "stats": json.dumps(widget.stats),
+                             "frame1": json.dumps(frame1), "frame2": json.dumps(frame2)}
+    widget.close()
+    cdp = CDP(chromium, str(tmp_path / "chrome-profile"))
+    try:
+        page = Page(cdp, "about:blank")
+        r = cdp.send("Runtime.evaluate", {"expression": probe, "returnByValue": True,
+                                          "awaitPromise": True}, session=page.sess)
+        assert "exceptionDetails" not in r, r
+        out = json.loads(r["result"]["value"])
+        assert not page.errors(), page.errors()
+    finally:
+        cdp.close()
+    assert out["width"] > 100 and out["first"] > 1000 and out["second"] > 1000
+    # the widget starts paused (cells run the simulation): its button says resume
+    assert out["sent"] == [{"type": "ack"}, {"type": "ack"}, {"type": "resume"}]

@@ -21,7 +21,7 @@ from __future__ import annotations
 import sys
 import types
 
-__all__ = ["show", "ViewSession"]
+__all__ = ["ViewSession", "show"]
 
 
 def show(sim, **options):

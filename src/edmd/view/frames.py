@@ -36,8 +36,17 @@ import struct
 
 import numpy as np
 
-__all__ = ["FRAME_MAGIC", "FRAME_VERSION", "COLOR_MODES", "SPEED_MAX", "DENSITY_MAX",
-           "encode_frame", "decode_frame", "palette", "LiveStats"]
+__all__ = [
+    "COLOR_MODES",
+    "DENSITY_MAX",
+    "FRAME_MAGIC",
+    "FRAME_VERSION",
+    "SPEED_MAX",
+    "LiveStats",
+    "decode_frame",
+    "encode_frame",
+    "palette",
+]
 
 FRAME_MAGIC = b"EDMF"
 FRAME_VERSION = 1

@@ -19,8 +19,13 @@ import logging
 import os
 from dataclasses import dataclass
 
-from ..runner import (CHECKPOINT_FILE, RESOLVED_FILE, RunResult, RunUsageError,
-                      resume_directory)
+from ..runner import (
+    CHECKPOINT_FILE,
+    RESOLVED_FILE,
+    RunResult,
+    RunUsageError,
+    resume_directory,
+)
 
 __all__ = ["ViewError", "ViewResult", "open_source", "view_path", "write_back"]
 
@@ -148,8 +153,17 @@ def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
 
             webbrowser.open(url)
 
-    serve(session, host=host, port=port, on_ready=ready,
-          close_grace=CLOSE_GRACE_SECONDS if close_grace is None else close_grace)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        log.warning("edmd view: serving on %s, so other machines can reach the page (they still "
+                    "need the token in its address)", host)
+    try:
+        serve(session, host=host, port=port, on_ready=ready,
+              close_grace=CLOSE_GRACE_SECONDS if close_grace is None else close_grace)
+    except OSError as exc:
+        if session.frames:  # failed after serving: not a matter of the address
+            raise
+        raise ViewError(f"cannot serve on {host} port {port}: {exc.strerror or exc}; choose "
+                        "another --port (0 takes a free one)") from None
     written = write_back(source, session, quiet=quiet)
     return ViewResult(collisions=session.collisions, time=session.time,
                       branched_at=session.branched_at, written=written)

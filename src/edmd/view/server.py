@@ -31,7 +31,7 @@ from importlib import resources
 
 from .frames import COLOR_MODES, DENSITY_MAX, SPEED_MAX, palette
 
-__all__ = ["make_app", "serve", "new_token", "ViewServer"]
+__all__ = ["ViewServer", "make_app", "new_token", "serve"]
 
 log = logging.getLogger("edmd.view")
 
@@ -49,7 +49,13 @@ def new_token() -> str:
 
 
 def _static(name: str) -> str:
-    return resources.files("edmd.view").joinpath("static", name).read_text(encoding="utf-8")
+    """The text of the page file ``name`` (from the package's ``static/`` directory)."""
+    try:
+        return resources.files("edmd.view").joinpath("static", name).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"edmd's view files (edmd/view/static/{name}) are missing from this install; "
+            "install edmd from a source checkout (pip install -e '.[view]')") from None
 
 
 class _Client:

@@ -179,7 +179,7 @@ class ViewSession:
             self._wake.notify_all()
 
     # ------------------------------------------------------------------ worker
-    def start(self) -> "ViewSession":
+    def start(self) -> ViewSession:
         """Start the worker thread (once)."""
         if self._thread is None:
             self._thread = threading.Thread(target=self._work, name="edmd-view", daemon=True)

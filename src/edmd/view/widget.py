@@ -48,7 +48,7 @@ class _Follow:
     """The widget's observer: a frame every ``collisions_per_frame`` collisions of a run
     started elsewhere (a notebook cell), at most ``max_fps`` per second of wall time."""
 
-    def __init__(self, widget: "SimulationWidget"):
+    def __init__(self, widget: SimulationWidget):
         self.widget = widget
         self.next_collisions: int | None = None
         self.last_wall = -float("inf")
