@@ -124,7 +124,8 @@ export class ParticleView {
   }
 }
 
-// A small line/bar plot: series of {x, y, color, dash, bars, width}; optional log y axis.
+// A small line/bar plot: series of {x, y, color, dash, bars, width, guide}; optional log y
+// axis. The axes fit the data series; guides (theory lines) are drawn where they fall.
 export class Plot {
   constructor(canvas, options) {
     this.canvas = canvas;
@@ -149,6 +150,7 @@ export class Plot {
     const ty = (v) => (opt.logy ? (v > 0 ? Math.log10(v) : NaN) : v);
     let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
     for (const s of series) {
+      if (s.guide) continue;  // a guide line (theory) is drawn where it falls, not fitted in
       for (let i = 0; i < s.x.length; i++) {
         const y = ty(s.y[i]);
         if (!isFinite(y) || !isFinite(s.x[i])) continue;
@@ -233,7 +235,7 @@ export class StatsPlots {
   draw(stats) {
     const hist = stats.history;
     const tSeries = [{x: hist.c, y: hist.temperature, color: "#1f77b4"}];
-    if (stats.haff) tSeries.push({x: stats.haff.c, y: stats.haff.temperature, color: "#d62728", dash: true});
+    if (stats.haff) tSeries.push({x: stats.haff.c, y: stats.haff.temperature, color: "#d62728", dash: true, guide: true});
     this.temperature.draw(tSeries);
     const h = stats.histogram;
     this.histogram.draw([
@@ -241,7 +243,7 @@ export class StatsPlots {
       {x: h.s, y: h.mb, color: "#d62728"},
     ]);
     const zero = hist.c.length ? [hist.c[0], hist.c[hist.c.length - 1]] : [0, 1];
-    this.a2.draw([{x: zero, y: [0, 0], color: "#bbb", dash: true},
+    this.a2.draw([{x: zero, y: [0, 0], color: "#bbb", dash: true, guide: true},
                   {x: hist.c, y: hist.a2, color: "#2ca02c"}]);
   }
 }
@@ -276,7 +278,8 @@ export class ViewerUI {
         .edmd-view .side { display: flex; flex-direction: column; gap: 6px; min-width: 320px; }
         .edmd-view .side canvas { width: 360px; height: 150px; display: block; border: 1px solid #ddd; }
         .edmd-view .controls { display: flex; flex-wrap: wrap; gap: 6px; align-items: center; max-width: 640px; }
-        .edmd-view .readout { font-family: monospace; white-space: pre; }
+        .edmd-view .main { max-width: 640px; }
+        .edmd-view .readout { font-family: monospace; white-space: pre-wrap; }
         .edmd-view .message { color: #a33; max-width: 640px; }
         .edmd-view input[type=number] { width: 5em; }
       </style>
