@@ -143,7 +143,10 @@ class ViewServer:
     async def websocket(self, request):
         from aiohttp import WSMsgType, web
 
-        ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE_BYTES, heartbeat=30.0)
+        # no permessage-deflate: float32 coordinates hardly compress, and deflating 130 kB a
+        # frame cost ~25 ms, most of a frame's time
+        ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE_BYTES, heartbeat=30.0,
+                                   compress=False)
         await ws.prepare(request)
         client = _Client(ws)
         self.clients.add(client)
