@@ -1,7 +1,7 @@
 """`edmd view` in a real browser: headless Chromium driven over the DevTools pipe (the client of
 test_report_browser.py). The page loads, draws (a screenshot of the particles that is not
 blank and changes between two frames), answers pause and resume, reports no console error;
-Ctrl-C ends the server cleanly. A slow test measures the frame rate for 10^4 disks.
+Ctrl-C, and closing the page, end the server cleanly. A slow test measures the frame rate for 10^4 disks.
 
 Skips where Chromium (apt-get install chromium) or aiohttp (pip install 'edmd[view]') is
 missing. Every wait polls the page with a generous timeout, so a busy machine slows the test
@@ -38,7 +38,7 @@ class Page:
 
     def __init__(self, cdp, url):
         self.cdp = cdp
-        target = cdp.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+        self.target = target = cdp.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         self.sess = cdp.send("Target.attachToTarget", {"targetId": target, "flatten": True})[
             "sessionId"]
         for dom in ("Page", "Runtime", "Log", "Network"):
@@ -151,6 +151,24 @@ def test_view_page_draws_pauses_and_resumes(tmp_path, chromium):
         code, out, err = view.interrupt() if view.proc.poll() is None else (None, "", "")
         view.stop()
     assert code == 0, out + err
+    assert "stopped at" in out
+
+
+def test_closing_the_page_ends_edmd_view(tmp_path, chromium):
+    """Closing the last page ends `edmd view` by itself (after its grace time for a reload),
+    with exit code 0."""
+    (tmp_path / "view.toml").write_text(CONFIG.format(n=500))
+    view = ViewProcess(tmp_path, "view.toml")
+    cdp = CDP(chromium, str(tmp_path / "chrome-profile"))
+    try:
+        page = Page(cdp, view.url)
+        page.wait("window.edmdView && window.edmdView.framesDrawn >= 3", what="frames")
+        cdp.send("Target.closeTarget", {"targetId": page.target})
+        out, err = view.proc.communicate(timeout=60)
+    finally:
+        cdp.close()
+        view.stop()
+    assert view.proc.returncode == 0, out + err
     assert "stopped at" in out
 
 
