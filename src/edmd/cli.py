@@ -458,9 +458,12 @@ Examples:
                                       "species (changeable in the page).")
 @click.option("--collisions-per-frame", type=click.IntRange(min=1), default=None,
               help="Pair collisions between two frames (default N/100; changeable in the page).")
+@click.option("--max-fps", type=click.FloatRange(min=0, min_open=True), default=30.0,
+              show_default=True, help="Frames per second at most.")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the page's address and errors.")
-def view_cmd(source, port, host, overrides, color, collisions_per_frame, open_browser, quiet):
+def view_cmd(source, port, host, overrides, color, collisions_per_frame, max_fps, open_browser,
+             quiet):
     """Run the config SOURCE, or continue the run directory SOURCE, and serve a live view:
     the particles to scale (3D: the slice z = Lz/2), T against c with Haff's law, the |v|^2
     histogram with its Maxwell-Boltzmann fit, a2, and controls (pause, speed, epsilon for a
@@ -475,8 +478,8 @@ def view_cmd(source, port, host, overrides, color, collisions_per_frame, open_br
 
     _setup_logging(quiet)
     result = view_path(source, host=host, port=port, overrides=list(overrides), color=color,
-                       collisions_per_frame=collisions_per_frame, open_browser=open_browser,
-                       quiet=quiet)
+                       collisions_per_frame=collisions_per_frame, max_fps=max_fps,
+                       open_browser=open_browser, quiet=quiet)
     if result.written is not None:
         _finish(result.written, quiet)
     elif not quiet:

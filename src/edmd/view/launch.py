@@ -127,7 +127,7 @@ def write_back(source: Source, session, *, quiet: bool = False) -> RunResult | N
 
 def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
               color: str = "speed", collisions_per_frame: int | None = None,
-              open_browser: bool = False, on_ready=None, quiet: bool = False,
+              max_fps: float = 30.0, open_browser: bool = False, on_ready=None, quiet: bool = False,
               close_grace: float | None = None) -> ViewResult:
     """Serve the live view of ``path`` (config or run directory) until the page is closed, its
     Stop button pressed, or SIGINT / SIGTERM; then write a run directory back
@@ -139,6 +139,7 @@ def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
 
     source = open_source(path, overrides)
     session = ViewSession(source.sim, collisions_per_frame=collisions_per_frame, color=color,
+                          max_fps=max_fps,
                           target_collisions=source.target_collisions,
                           target_time=source.target_time)
 
