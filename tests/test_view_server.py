@@ -206,6 +206,26 @@ def test_view_of_a_run_directory_writes_back_what_was_watched(tmp_path):
     assert more.status == "finished" and more.collisions == watched + 100
 
 
+def test_view_after_a_change_of_eps_writes_only_the_runs_own_collisions(tmp_path):
+    from edmd.view.launch import view_path
+
+    _run(tmp_path, "a")
+    urls, results = [], []
+    thread = threading.Thread(target=lambda: results.append(view_path(
+        str(tmp_path / "a"), on_ready=urls.append, quiet=True, collisions_per_frame=40,
+        close_grace=0.2)))
+    thread.start()
+    wait_for(lambda: urls, what="the server")
+    asyncio.run(_watch_frames(urls[0], 4, first=[{"type": "resume"}],
+                              then=[([{"type": "restitution", "eps": 0.5}], 4),
+                                    ([{"type": "stop"}], 0)]))
+    thread.join(60)
+    result = results[0]
+    assert result.branched_at is not None and result.branched_at > 200
+    assert result.collisions >= result.branched_at
+    assert result.written.collisions == result.branched_at
+
+
 def test_view_of_a_config_writes_nothing(tmp_path):
     from edmd.view.launch import open_source
 
@@ -217,18 +237,27 @@ def test_view_of_a_config_writes_nothing(tmp_path):
 
 
 
-async def _watch_frames(url, count, first=()):
-    """Connect to the view at ``url``, send ``first`` controls, draw ``count`` frames."""
+async def _watch_frames(url, count, first=(), *, then=()):
+    """Connect to the view at ``url``, send ``first`` controls, draw ``count`` frames; then
+    the same for each (controls, count) of ``then``, on the same connection."""
     async with aiohttp.ClientSession() as client:
         async with client.ws_connect(url + "ws") as ws:
-            for message in first:
-                await ws.send_str(json.dumps(message))
-            frames = 0
-            while frames < count:
-                msg = await asyncio.wait_for(ws.receive(), 60)
-                if msg.type == aiohttp.WSMsgType.BINARY:
-                    frames += 1
-                    await ws.send_str('{"type": "ack"}')
+            for controls, frames_wanted in ((first, count), *then):
+                await _frames(ws, controls, frames_wanted)
+
+
+async def _frames(ws, controls, count):
+    for message in controls:
+        await ws.send_str(json.dumps(message))
+    frames = 0
+    while frames < count:
+        msg = await asyncio.wait_for(ws.receive(), 60)
+        if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
+                        aiohttp.WSMsgType.ERROR):
+            raise AssertionError(f"the view closed after {frames} frames")
+        if msg.type == aiohttp.WSMsgType.BINARY:
+            frames += 1
+            await ws.send_str('{"type": "ack"}')
 
 
 def test_edmd_view_run_directory_and_ctrl_c(tmp_path):

@@ -131,9 +131,8 @@ class ViewServer:
 
     def hello(self) -> dict:
         """The first message to a page: the system and the colour scales."""
-        sim = self.session.sim
-        return {"type": "hello", "n": sim.n, "dim": sim.dim,
-                "box": [float(x) for x in sim.state.box],
+        session = self.session
+        return {"type": "hello", "n": session.n, "dim": session.dim, "box": session.box,
                 "palettes": {m: palette(m) for m in COLOR_MODES},
                 "scales": {"speed": [0.0, SPEED_MAX, "|v − V_cm| / √T"],
                            "density": [0.0, DENSITY_MAX, "local density / mean"],

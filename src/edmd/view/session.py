@@ -89,6 +89,7 @@ class ViewSession:
             raise ValueError(f"max_fps must be positive, got {max_fps!r}")
         self.sim = sim
         self.n, self.dim = sim.n, sim.dim
+        self.box = [float(x) for x in sim.state.box]  # σ; fixed for the session
         self.collisions_per_frame = int(collisions_per_frame or default_collisions_per_frame(sim.n))
         self.max_fps = float(max_fps)
         self.color = color

@@ -94,8 +94,7 @@ class SimulationWidget(anywidget.AnyWidget):
         self._followed = sim
         sim.attach(self._follow)
         self.on_msg(self._on_message)
-        self.hello = {"type": "hello", "n": sim.n, "dim": sim.dim,
-                      "box": [float(x) for x in sim.state.box],
+        self.hello = {"type": "hello", "n": sim.n, "dim": sim.dim, "box": self.session.box,
                       "palettes": {m: palette(m) for m in COLOR_MODES},
                       "scales": {"speed": [0.0, SPEED_MAX], "density": [0.0, DENSITY_MAX]},
                       "status": self.session.status(), "stats": None}
