@@ -8,9 +8,9 @@ Notebook 7, VS Code, Colab). The drawing code is the browser page's own
 How the picture follows the simulation:
 
 * ``sim.run(...)`` in a cell: the widget is an observer of ``sim`` (:meth:`edmd.Simulation.attach`)
-  that sends a frame at most ``max_fps`` times a second of wall time, every
-  ``collisions_per_frame`` collisions, and once more when the cell ends. Observers never change
-  the trajectory.
+  that sends a frame about ``max_fps`` times a second of wall time (at least
+  ``collisions_per_frame`` collisions apart), and once more when the cell ends. Observers never
+  change the trajectory.
 * the widget's resume button plays the simulation in a background thread (the kernel stays
   free for other cells), frame by frame as the page does; pause stops it. Do not call
   ``sim.run`` while it plays.
@@ -45,27 +45,43 @@ def _module_source() -> str:
 
 
 class _Follow:
-    """The widget's observer: a frame every ``collisions_per_frame`` collisions of a run
-    started elsewhere (a notebook cell), at most ``max_fps`` per second of wall time."""
+    """The widget's observer: frames of a run started elsewhere (a notebook cell), at most
+    ``max_fps`` per second of wall time and at least ``collisions_per_frame`` collisions
+    apart.
+
+    Every trigger stops the compiled loop and costs a return to Python, so the trigger is set
+    from the collision rate just measured to come about ``max_fps`` times a second, not every
+    ``collisions_per_frame`` collisions (10^4 disks run at ~10^6 collisions/s: a stop every
+    100 collisions would cost more than the run)."""
 
     def __init__(self, widget: SimulationWidget):
         self.widget = widget
         self.next_collisions: int | None = None
         self.last_wall = -float("inf")
+        self.last_collisions = 0
+
+    def _interval(self, sim) -> int:
+        session = self.widget.session
+        elapsed = _time.perf_counter() - self.last_wall
+        done = sim.collisions - self.last_collisions
+        if 0 < elapsed < 1.0 and done > 0:  # a rate measured within this run
+            return max(session.collisions_per_frame, int(done / elapsed / session.max_fps))
+        return session.collisions_per_frame
 
     def next_trigger(self, sim):
         if self.next_collisions is None or self.next_collisions < sim.collisions:
             # first use, or the simulation was run past us (e.g. by the widget's player)
-            self.next_collisions = sim.collisions + self.widget.session.collisions_per_frame
+            self.next_collisions = sim.collisions + self._interval(sim)
         return self.next_collisions, None
 
     def __call__(self, sim):
-        self.next_collisions = sim.collisions + self.widget.session.collisions_per_frame
+        interval = self._interval(sim)
+        self.next_collisions = sim.collisions + interval
         if self.widget._playing_thread():
             return  # the widget's own player makes its frames
         now = _time.perf_counter()
         if now - self.last_wall >= 1.0 / self.widget.session.max_fps:
-            self.last_wall = now
+            self.last_wall, self.last_collisions = now, sim.collisions
             self.widget.refresh(stats=None)
 
 
