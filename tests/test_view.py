@@ -128,7 +128,8 @@ def test_widget_follows_the_simulation_and_its_controls():
             widget._on_message(widget, {"type": "ack"}, [])
         widget._on_message(widget, {"type": "pause"}, [])
         wait_for(lambda: widget.status.get("paused") is True, what="pause")
-        assert decode_frame(widget.frame)["collisions_per_particle"] > after["collisions_per_particle"]
+        played = decode_frame(widget.frame)["collisions_per_particle"]
+        assert played > after["collisions_per_particle"]
     finally:
         widget.close()
     assert sim.observers == []

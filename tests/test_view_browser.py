@@ -1,7 +1,8 @@
 """`edmd view` in a real browser: headless Chromium driven over the DevTools pipe (the client of
 test_report_browser.py). The page loads, draws (a screenshot of the particles that is not
 blank and changes between two frames), answers pause and resume, reports no console error;
-Ctrl-C, and closing the page, end the server cleanly. A slow test measures the frame rate for 10^4 disks.
+Ctrl-C, and closing the page, end the server cleanly. A slow test measures the frame rate for
+10^4 disks.
 
 Skips where Chromium (apt-get install chromium) or aiohttp (pip install 'edmd[view]') is
 missing. Every wait polls the page with a generous timeout, so a busy machine slows the test

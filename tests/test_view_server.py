@@ -161,7 +161,7 @@ def test_view_of_a_run_directory_writes_back_what_was_watched(tmp_path):
     """The view continues a run directory past its length; at the stop the directory holds
     the run to exactly the point watched, bit for bit the same as a run straight there, and
     stays resumable."""
-    from edmd.runner import resume_directory
+    from edmd.runner import RunUsageError, resume_directory
     from edmd.simulation import Simulation
     from edmd.view.launch import view_path
 
@@ -187,6 +187,8 @@ def test_view_of_a_run_directory_writes_back_what_was_watched(tmp_path):
                 await ws.send_str('{"type": "stop"}')
 
     wait_for(lambda: urls, what="the server")
+    with pytest.raises(RunUsageError, match="in use"):  # watched: locked like a running run
+        resume_directory(str(tmp_path / "a"), collisions=1000, quiet=True)
     asyncio.run(watch())
     thread.join(60)
     assert not thread.is_alive()
@@ -200,7 +202,8 @@ def test_view_of_a_run_directory_writes_back_what_was_watched(tmp_path):
     a = Simulation.load(tmp_path / "a" / "checkpoint.npz").state
     b = Simulation.load(tmp_path / "b" / "checkpoint.npz").state
     assert np.array_equal(a.positions, b.positions) and np.array_equal(a.velocities, b.velocities)
-    assert (tmp_path / "a" / "thermo.csv").read_text() == (tmp_path / "b" / "thermo.csv").read_text()
+    thermo = [(tmp_path / name / "thermo.csv").read_text() for name in ("a", "b")]
+    assert thermo[0] == thermo[1]
     # and resumable as any run
     more = resume_directory(str(tmp_path / "a"), collisions=watched + 100, quiet=True)
     assert more.status == "finished" and more.collisions == watched + 100

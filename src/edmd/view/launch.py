@@ -4,7 +4,8 @@ leave the run directory (if one was given) resumable and as far as the view got.
 A config is viewed as a new run held in memory, built exactly as ``edmd run`` builds it
 (:func:`edmd.runner.build_state`, the config's restitution model and rescaling); nothing is
 written. A run directory is continued from its checkpoint (:meth:`edmd.Simulation.load`)
-without touching its files while the page is open; when the view ends, the collisions watched
+without touching its files while the page is open (but locked, as a running run is, so that no
+`edmd resume` changes it meanwhile); when the view ends, the collisions watched
 are written into the directory by :func:`edmd.runner.resume_directory`, which recomputes them
 (runs are deterministic: the same checkpoint gives the same collisions bit for bit, at over a
 million collisions a second, far faster than a view shows them) with the run's own recorders,
@@ -15,6 +16,7 @@ the run has left the directory's run: only the collisions before the change are 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from dataclasses import dataclass
@@ -24,6 +26,7 @@ from ..runner import (
     RESOLVED_FILE,
     RunResult,
     RunUsageError,
+    _lock,
     resume_directory,
 )
 
@@ -127,22 +130,36 @@ def write_back(source: Source, session, *, quiet: bool = False) -> RunResult | N
 
 def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
               color: str = "speed", collisions_per_frame: int | None = None,
-              max_fps: float = 30.0, open_browser: bool = False, on_ready=None, quiet: bool = False,
-              close_grace: float | None = None) -> ViewResult:
+              max_fps: float = 30.0, open_browser: bool = False, on_ready=None,
+              quiet: bool = False, close_grace: float | None = None) -> ViewResult:
     """Serve the live view of ``path`` (config or run directory) until the page is closed, its
     Stop button pressed, or SIGINT / SIGTERM; then write a run directory back
-    (:func:`write_back`). ``on_ready(url)`` receives the page's address (default: print it).
+    (:func:`write_back`), which is locked like a running run until then. ``on_ready(url)``
+    receives the page's address (default: print it).
     Blocks; returns a :class:`ViewResult`."""
     require_server()
-    from .server import CLOSE_GRACE_SECONDS, serve
     from .session import ViewSession
 
-    source = open_source(path, overrides)
-    session = ViewSession(source.sim, collisions_per_frame=collisions_per_frame, color=color,
-                          max_fps=max_fps,
-                          target_collisions=source.target_collisions,
-                          target_time=source.target_time)
+    path = os.fspath(path)
+    with contextlib.ExitStack() as held:
+        if _is_run_dir(path):
+            # locked against `edmd run`/`resume` from before its checkpoint is read until the
+            # view ends, as a running run is; the write-back then takes the lock itself
+            held.enter_context(_lock(path))
+        source = open_source(path, overrides)
+        session = ViewSession(source.sim, collisions_per_frame=collisions_per_frame,
+                              color=color, max_fps=max_fps,
+                              target_collisions=source.target_collisions,
+                              target_time=source.target_time)
+        _serve(session, host, port, ready_callback(on_ready, open_browser), close_grace)
+    written = write_back(source, session, quiet=quiet)
+    return ViewResult(collisions=session.collisions, time=session.time,
+                      branched_at=session.branched_at, written=written)
 
+
+def ready_callback(on_ready, open_browser: bool):
+    """What to do with the page's address once the port is bound: ``on_ready(url)`` or print
+    it, and open a browser on it if asked."""
     def ready(url: str) -> None:
         if on_ready is not None:
             on_ready(url)
@@ -153,6 +170,12 @@ def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
             import webbrowser
 
             webbrowser.open(url)
+
+    return ready
+
+
+def _serve(session, host: str, port: int, ready, close_grace: float | None) -> None:
+    from .server import CLOSE_GRACE_SECONDS, serve
 
     if host not in ("127.0.0.1", "localhost", "::1"):
         log.warning("edmd view: serving on %s, so other machines can reach the page (they still "
@@ -165,6 +188,3 @@ def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
             raise
         raise ViewError(f"cannot serve on {host} port {port}: {exc.strerror or exc}; choose "
                         "another --port (0 takes a free one)") from None
-    written = write_back(source, session, quiet=quiet)
-    return ViewResult(collisions=session.collisions, time=session.time,
-                      branched_at=session.branched_at, written=written)
