@@ -229,6 +229,45 @@ def test_view_after_a_change_of_eps_writes_only_the_runs_own_collisions(tmp_path
     assert result.written.collisions == result.branched_at
 
 
+def test_view_that_reaches_a_time_target_writes_the_run_to_that_time(tmp_path):
+    """An unfinished run with a time target, watched to its end: the view stops exactly at the
+    time, between two collisions, and the directory is finished to the same instant."""
+    from edmd.runner import run_directory
+    from edmd.view.launch import view_path
+
+    (tmp_path / "run.toml").write_text(CONFIG)
+    (tmp_path / "stop").write_text("SIGINT")  # the run stops after its first chunk
+    first = run_directory(str(tmp_path / "run.toml"), str(tmp_path / "a"), quiet=True,
+                          overrides=["run.time=100.0"], stop_file=str(tmp_path / "stop"))
+    assert first.status == "interrupted" and first.time < 100.0
+    urls, results = [], []
+    thread = threading.Thread(target=lambda: results.append(view_path(
+        str(tmp_path / "a"), on_ready=urls.append, quiet=True, collisions_per_frame=10**6,
+        close_grace=0.2)))
+    thread.start()
+    wait_for(lambda: urls, what="the server")
+
+    async def watch():
+        async with aiohttp.ClientSession() as client:
+            async with client.ws_connect(urls[0] + "ws") as ws:
+                while True:  # frames until the status says the run is at its length
+                    msg = await asyncio.wait_for(ws.receive(), 60)
+                    if msg.type == aiohttp.WSMsgType.BINARY:
+                        await ws.send_str('{"type": "ack"}')
+                    elif msg.type == aiohttp.WSMsgType.TEXT:
+                        data = json.loads(msg.data)
+                        if data["type"] == "status" and "reached its length" in data["message"]:
+                            break
+                await ws.send_str('{"type": "stop"}')
+
+    asyncio.run(watch())
+    thread.join(60)
+    result = results[0]
+    assert result.time == 100.0
+    assert result.written.status == "finished" and result.written.time == 100.0
+    assert result.written.collisions == result.collisions
+
+
 def test_view_of_a_config_writes_nothing(tmp_path):
     from edmd.view.launch import open_source
 
