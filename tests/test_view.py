@@ -133,3 +133,15 @@ def test_widget_follows_the_simulation_and_its_controls():
     finally:
         widget.close()
     assert sim.observers == []
+
+
+def test_edmd_view_is_reachable_from_the_package():
+    """`import edmd; edmd.view(sim)` works without importing edmd.view first, and the page's
+    files are package data (a wheel carries them)."""
+    import importlib.resources
+
+    import edmd
+
+    assert callable(edmd.view)
+    files = importlib.resources.files("edmd.view") / "static"
+    assert {"index.html", "draw.js"} <= {p.name for p in files.iterdir()}

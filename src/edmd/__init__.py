@@ -27,4 +27,9 @@ def __getattr__(name):
         from .simulation import Simulation
 
         return Simulation
+    if name == "view":
+        # the live view (edmd.view(sim) in a notebook); its server and widget load on use
+        import importlib
+
+        return importlib.import_module(".view", __name__)
     raise AttributeError(f"module 'edmd' has no attribute {name!r}")
