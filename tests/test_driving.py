@@ -94,7 +94,7 @@ def test_driven_run_directory_resumes_exactly(tmp_path):
     from edmd import runner
     from edmd.io import config as _config
 
-    with pytest.raises(_config.ConfigError, match="did you mean 'white_noise'"):
+    with pytest.raises(_config.ConfigError, match='did you mean "white_noise"'):
         _config.parse_config('[model]\ndriving = { kind = "white", strength = 1, rate = 2 }\n')
     cfg = {"system": {"n": 300, "packing_fraction": 0.1, "seed": 2},
            "model": {"restitution": 0.9,
@@ -108,3 +108,63 @@ def test_driven_run_directory_resumes_exactly(tmp_path):
     runner.resume_directory(part, collisions_per_particle=10, quiet=True)
     with open(f"{whole}/thermo.csv") as f, open(f"{part}/thermo.csv") as g:
         assert f.read() == g.read()
+
+
+# ---------------------------------------------------------------- the Andersen thermostat
+def test_driving_codes_agree_with_engine():
+    from edmd import driving
+    from edmd.engine import drive
+
+    assert driving.KIND_WHITE_NOISE == drive.KIND_WHITE_NOISE
+    assert driving.KIND_ANDERSEN == drive.KIND_ANDERSEN
+
+
+def test_andersen_brings_an_elastic_gas_to_the_bath():
+    """From an equal-speed start at T = 1, a bath at T = 2 makes the gas Maxwellian at 2:
+    the time-averaged T is 2 and a2 is 0 within their errors."""
+    from edmd.analysis.thermalization import sonine_a2
+
+    st = edmd.State.random(1000, 2, packing_fraction=0.1, seed=5,
+                           velocity_distribution="equal_speed")
+    sim = edmd.Simulation(st, driving=edmd.Andersen(2.0, 0.5), seed=5)
+    sim.run(time=20.0)  # 10 redraws per particle
+    temps, a2 = [], []
+    for _ in range(60):
+        sim.run(time=1.0)
+        temps.append(sim.state.temperature)
+        a2.append(sonine_a2(sim.velocities))
+    t_err = np.std(temps, ddof=1) / np.sqrt(len(temps)) * 2  # samples ~2 apart in memory
+    assert abs(np.mean(temps) - 2.0) < 4 * t_err + 0.01
+    assert abs(np.mean(a2)) < 4 * np.std(a2, ddof=1) / np.sqrt(len(a2) / 2) + 0.005
+
+
+def test_andersen_books_with_walls_and_gravity():
+    """A bath, inelastic collisions, walls and gravity at once: kinetic + potential energy
+    moves only by what the bath and the walls put in and the collisions lose."""
+    st = edmd.State.random(300, 2, packing_fraction=0.1, seed=2, walls="y")
+    sim = edmd.Simulation(st, edmd.TC(0.9, 1e-3), boundaries={"y": edmd.Wall(0.95)},
+                          gravity=(0.0, -0.2), driving=edmd.Andersen(2.0, 1.0), seed=3)
+    e0 = st.kinetic_energy + sim.potential_energy
+    sim.run(collisions=20_000)
+    books = e0 + sim.kick_work + sim.wall_work.sum() - sim.dissipated_energy
+    assert sim.state.kinetic_energy + sim.potential_energy == pytest.approx(books, rel=1e-9)
+    assert sim.kicks > 1000
+
+
+def test_andersen_in_configs_and_checkpoints(tmp_path):
+    from edmd.io import config as _config
+
+    cfg = _config.parse_config('[model]\ndriving = { kind = "andersen", temperature = 2.0, '
+                               'rate = 0.5 }\n')
+    assert cfg.model.driving_model() == edmd.Andersen(2.0, 0.5)
+    with pytest.raises(_config.ConfigError, match="did you mean"):
+        _config.parse_config('[model]\ndriving = { kind = "andersn", temperature = 2.0, '
+                             'rate = 0.5 }\n')
+    st = edmd.State.random(200, 2, packing_fraction=0.2, seed=1)
+    sim = edmd.Simulation(st, 0.9, driving=edmd.Andersen(1.0, 1.0)).run(collisions=3000)
+    sim.save(tmp_path / "c.npz")
+    back = edmd.Simulation.load(tmp_path / "c.npz")
+    assert back.driving == edmd.Andersen(1.0, 1.0)
+    back.run(collisions=2000)
+    sim.run(collisions=2000)
+    assert np.array_equal(back.state.velocities, sim.state.velocities)

@@ -13,6 +13,11 @@ Poisson times, in pairs of opposite momentum so that the total momentum is kept,
 steady state the heating balances the collisional cooling: m ξ0² = ζ(T) T
 (:func:`edmd.analysis.theory.white_noise_temperature`).
 
+:class:`Andersen` is the Andersen thermostat for equilibrium runs (H. C. Andersen, J. Chem.
+Phys. 72, 2384 (1980)): at Poisson times, ``rate`` per particle, a particle's velocity is
+drawn afresh from the Maxwell distribution at ``temperature``; an elastic gas then samples the
+canonical ensemble at that temperature (total momentum is not kept).
+
 Conventions: k_B = 1; rates and strengths in the run's true time units.
 """
 
@@ -25,6 +30,10 @@ import numpy as np
 
 from .errors import InvalidParameterError
 
+#: Codes shared with the compiled kick rule (``engine/drive.py``, checked by a test).
+KIND_WHITE_NOISE = 1
+KIND_ANDERSEN = 2
+
 
 def _positive(x, name) -> float:
     try:
@@ -36,8 +45,15 @@ def _positive(x, name) -> float:
     return x
 
 
+class DrivingModel:
+    """Base class of the driving models: each lowers itself to (kind, two parameters)."""
+
+    def lower(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class WhiteNoise:
+class WhiteNoise(DrivingModel):
     """Random kicks of noise strength ``strength`` (ξ0², velocity² per time) at ``rate`` kicks
     per particle per time. Choose ``rate`` well above the collision frequency (e.g. 5–10
     kicks per collision) for the white-noise limit; each kick then changes a velocity by
@@ -55,20 +71,41 @@ class WhiteNoise:
         return mass * self.strength
 
     def lower(self) -> np.ndarray:
-        return np.array([self.strength, self.rate])
+        return np.array([KIND_WHITE_NOISE, self.strength, self.rate], np.float64)
 
     def to_dict(self) -> dict:
         return {"driving": "white_noise", "strength": self.strength, "rate": self.rate}
 
 
-def driving_from_dict(d: dict | None) -> WhiteNoise | None:
+@dataclass(frozen=True)
+class Andersen(DrivingModel):
+    """The Andersen thermostat: at ``rate`` per particle per time, a particle's velocity is
+    redrawn from the Maxwell distribution at ``temperature``."""
+
+    temperature: float
+    rate: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "temperature", _positive(self.temperature, "bath temperature"))
+        object.__setattr__(self, "rate", _positive(self.rate, "collision rate with the bath"))
+
+    def lower(self) -> np.ndarray:
+        return np.array([KIND_ANDERSEN, self.temperature, self.rate], np.float64)
+
+    def to_dict(self) -> dict:
+        return {"driving": "andersen", "temperature": self.temperature, "rate": self.rate}
+
+
+def driving_from_dict(d: dict | None) -> DrivingModel | None:
     """Inverse of ``driving.to_dict()`` (None: no driving)."""
     if d is None:
         return None
     d = dict(d)
-    if d.pop("driving", None) != "white_noise":
-        raise InvalidParameterError(f"unknown driving {d!r}; expected white_noise")
+    name = d.pop("driving", None)
+    classes = {"white_noise": WhiteNoise, "andersen": Andersen}
+    if name not in classes:
+        raise InvalidParameterError(f"unknown driving {name!r}; expected one of {sorted(classes)}")
     try:
-        return WhiteNoise(**d)
+        return classes[name](**d)
     except TypeError as exc:
-        raise InvalidParameterError(f"bad parameters for white-noise driving: {exc}") from None
+        raise InvalidParameterError(f"bad parameters for {name} driving: {exc}") from None

@@ -123,9 +123,13 @@ def _from_v5(data) -> None:
 
 
 def _from_v7(data) -> None:
-    """Turn a version-7 (or converted older) checkpoint into version 8: no gravity."""
+    """Turn a version-7 (or converted older) checkpoint into version 8: no gravity, and the
+    driving's parameters led by their kind (version 7 knew white noise only)."""
     if "gravity" not in data and "box" in data:
         data["gravity"] = np.zeros(np.asarray(data["box"]).shape, np.float64)
+    params = data.get("kick_params")
+    if params is not None and params.shape == (2,):
+        data["kick_params"] = np.concatenate([[1.0 if np.any(params) else 0.0], params])
 
 
 def _gravity_vector(gravity, dim, boundaries) -> np.ndarray:
@@ -246,7 +250,8 @@ class Simulation:
         with walls (a floor to stand on); no ``rescale_every``. ``sim.potential_energy`` is
         −Σ m g·r; kinetic plus potential energy changes only in collisions and wall hits.
     driving : energy input that makes a granular gas reach a steady state: an
-        :class:`edmd.WhiteNoise` (random kicks; the cell scheme, no ``rescale_every``), or None.
+        :class:`edmd.WhiteNoise` (random kicks) or :class:`edmd.Andersen` (a heat bath;
+        both the cell scheme, no ``rescale_every``), or None.
     seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
         walls, kicks): the same state, settings and seed give the same run; give independent replicas
         different seeds. The stream's state is part of every checkpoint: a resumed run draws
@@ -345,9 +350,9 @@ class Simulation:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
         self.gravity = _gravity_vector(gravity, dim, boundaries)
-        if driving is not None and not isinstance(driving, _driving.WhiteNoise):
+        if driving is not None and not isinstance(driving, _driving.DrivingModel):
             raise InvalidParameterError(
-                f"driving must be None or an edmd.WhiteNoise, got {driving!r}")
+                f"driving must be None, an edmd.WhiteNoise or an edmd.Andersen, got {driving!r}")
         self.driving = driving
         if scheme not in SCHEMES:
             raise InvalidParameterError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
@@ -359,7 +364,7 @@ class Simulation:
                     "walls and driving work with the cell scheme only: use scheme='cells' or "
                     "'auto'")
             scheme = "cells"
-        if driving is not None and n < 2:
+        if isinstance(driving, _driving.WhiteNoise) and n < 2:
             raise InvalidParameterError("random kicks need at least 2 particles (they kick pairs)")
         self.scheme = scheme
         if shell is None:
@@ -787,7 +792,7 @@ class Simulation:
         if not np.array_equal(sim.gravity, data["gravity"]):
             raise CheckpointError(f"{path}: the gravity {meta.get('gravity')} of the metadata "
                                   f"is not the file's {data['gravity'].tolist()}")
-        lowered = np.zeros(2) if sim.driving is None else sim.driving.lower()
+        lowered = np.zeros(3) if sim.driving is None else sim.driving.lower()
         if (not np.array_equal(lowered, data["kick_params"])
                 or (sim.driving is None) != (data["kick_at"].shape[0] == 0)):
             raise CheckpointError(

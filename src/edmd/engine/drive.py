@@ -11,6 +11,12 @@ Phys. Rev. E 54, R9 (1996); van Noije, Ernst, Trizac & Pagonabarraga, Phys. Rev.
 (1999)). Kicks much more frequent than collisions (λ ≫ the collision frequency) approach the
 white-noise limit.
 
+The Andersen thermostat (kind KIND_ANDERSEN) uses the same clocks at rate ν per particle: a
+ring redraws the particle's velocity from the Maxwell distribution at the bath temperature.
+
+``Drive.params`` holds (kind, first, second): (1, ξ0², λ) for white noise, (2, T_bath, ν) for
+Andersen (:meth:`edmd.driving.WhiteNoise.lower`).
+
 The partner is drawn by its *user* index (``Drive.engine_of`` maps it to its storage slot), so
 that a re-sort of the storage (:mod:`edmd.engine.storage`) does not change the run.
 """
@@ -22,6 +28,10 @@ from .layout import T, V, X
 from .state import ENERGY, SCALE
 from .walls import gaussian, uniform
 
+# Same codes as edmd.driving (kept literal; a test checks them).
+KIND_WHITE_NOISE = 1
+KIND_ANDERSEN = 2
+
 
 @kernel(inline="always")
 def driven(ev):
@@ -31,9 +41,10 @@ def driven(ev):
 
 @kernel(inline="always")
 def next_kick(t, drive, scale):
-    """The engine time of the next ring of a Poisson clock of rate λ/2 (true time) after
-    engine time t (engine durations are true ones / S)."""
-    rate = 0.5 * drive.params[1]
+    """The engine time of the next ring of a particle's Poisson clock after engine time t: rate
+    λ/2 for white noise (each ring kicks two), ν for Andersen (true time; engine durations are
+    true ones / S)."""
+    rate = drive.params[2] * (0.5 if drive.params[0] == KIND_WHITE_NOISE else 1.0)
     return t - np.log1p(-uniform(drive.rng)) / (rate * scale)
 
 
@@ -45,13 +56,39 @@ def start_kicks(t, ev, drive, scale):
 
 
 @kernel(inline="always")
-def on_kick(i, te, par, ev, sc, drive, dim):
-    """Particle i's kick clock rings at engine time te (i is synchronised): i and a random
-    partner get opposite kicks; i's clock is wound for its next ring. Returns the partner (to
-    be re-predicted besides i). Both collision counts, the stamps of other particles' events
-    with them, grow."""
+def on_bath(i, te, par, ev, sc, drive, grid):
+    """Andersen: particle i (synchronised to engine time te) takes a velocity drawn from the
+    Maxwell distribution at the bath temperature (in the lab: under gravity the falling frame's
+    g te is taken off); its clock is wound for its next ring."""
+    P, fs, g = par.P, sc.fs, grid.gravity
+    scale = fs[SCALE]
+    m = par.mass[i]
+    spread = np.sqrt(drive.params[1] / m) * scale
+    gained = 0.0
+    for k in range(grid.box.shape[0]):
+        before = P[i, V + k] + g[k] * te
+        after = spread * gaussian(drive.rng)
+        gained += 0.5 * m * (after * after - before * before)
+        P[i, V + k] = after - g[k] * te
+    fs[ENERGY] += gained
+    drive.work[0] += gained / (scale * scale)
+    drive.kicks[0] += 1
+    par.ncoll[i] += 1
+    ev.kick_at[i] = next_kick(te, drive, scale)
+
+
+@kernel(inline="always")
+def on_kick(i, te, par, ev, sc, drive, grid):
+    """Particle i's kick clock rings at engine time te (i is synchronised). White noise: i and
+    a random partner get opposite kicks; Andersen: :func:`on_bath`. i's clock is wound for its
+    next ring. Returns the partner to re-predict besides i (−1: none). The collision counts of
+    the particles kicked, the stamps of other particles' events with them, grow."""
+    if drive.params[0] == KIND_ANDERSEN:
+        on_bath(i, te, par, ev, sc, drive, grid)
+        return -1
     P, mass, order = par.P, par.mass, par.order
     n = P.shape[0]
+    dim = grid.box.shape[0]
     fs = sc.fs
     scale = fs[SCALE]
     # a partner among the other n - 1 user indices
@@ -67,7 +104,7 @@ def on_kick(i, te, par, ev, sc, drive, dim):
     mj = mass[j]
     mu = mi * mj / (mi + mj)
     # momentum kick in engine units (engine velocities are S x true ones)
-    spread = 2.0 * mu * np.sqrt(drive.params[0] / drive.params[1]) * scale
+    spread = 2.0 * mu * np.sqrt(drive.params[1] / drive.params[2]) * scale
     gained = 0.0
     for k in range(dim):
         dp = spread * gaussian(drive.rng)

@@ -203,7 +203,7 @@ def on_rare(i, code, te, par, grid, nb, ev, sc, model):
         if not on_wall(WALL_CODE - code, i, te, par, grid, sc, model.drive.rng):
             sc.ist[STALE] += 1
         return -1, NOTHING
-    return on_kick(i, te, par, ev, sc, model.drive, grid.box.shape[0]), NOTHING
+    return on_kick(i, te, par, ev, sc, model.drive, grid), NOTHING
 
 
 @kernel(inline="always")

@@ -127,7 +127,8 @@ class Drive(NamedTuple):
     """Random driving (:mod:`edmd.engine.drive`) and the random stream every stochastic rule
     (kicks, thermal walls) draws from."""
 
-    params: np.ndarray     # (2,) float64 noise strength ξ0² and kick rate λ (true units; 0: none)
+    params: np.ndarray     # (3,) float64 kind (1 white noise, 2 Andersen) and its two
+                           # parameters (edmd.engine.drive; zeros: none)
     work: np.ndarray       # (1,) float64 kinetic energy the kicks put in (true units)
     kicks: np.ndarray      # (1,) int64 kicks so far
     engine_of: np.ndarray  # (N,) the storage slot of each user particle (no rows: not driven)
@@ -205,7 +206,7 @@ FIELDS = (
     Field("fs", Scalars, np.float64, (len(REALS),)),
     Field("ist", Scalars, np.int64, (len(COUNTS),)),
     Field("params", Model, np.float64, (N_PARAMS,)),
-    Field("kick_params", Drive, np.float64, (2,)),
+    Field("kick_params", Drive, np.float64, (3,)),
     Field("kick_work", Drive, np.float64, (1,)),
     Field("kicks", Drive, np.int64, (1,)),
     Field("engine_of", Drive, INDEX, ("driven",)),

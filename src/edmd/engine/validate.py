@@ -33,7 +33,8 @@ The invariants, by group (see the modules named):
 * Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
   particle's centre at least its radius inside a wall; the collision counts then sum to twice
-  the collisions plus the wall hits (a hit renews the particle's stamp) plus twice the kicks.
+  the collisions plus the wall hits (a hit renews the particle's stamp) plus the particles
+  kicked (two per white-noise kick, one per Andersen redraw).
 * Gravity (:mod:`~edmd.engine.gravity`): finite, along walled axes only, velocity scale 1;
   positions are checked in the lab (records are in the falling frame).
 * Drive (:mod:`~edmd.engine.drive`): without kick clocks, zero parameters and kicks; with them,
@@ -174,6 +175,11 @@ def _grid(a, n, dim):
     return None
 
 
+def _kicked(a) -> int:
+    """Particles kicked so far: two per white-noise kick, one per Andersen redraw."""
+    return int(a["kicks"][0]) * (2 if a["kick_params"][0] == 1.0 else 1)
+
+
 def _particles(a, n, dim):
     P, fs = a["P"], a["fs"]
     what = {X + k: f"position {k}" for k in range(dim)}
@@ -205,18 +211,18 @@ def _particles(a, n, dim):
         return (f"cell widths {cellw.tolist()} are narrower than the largest diameter "
                 f"{dmax}: contacts would be missed")
     ncoll, collisions = a["ncoll"], int(a["ist"][COLLISIONS])
-    most = collisions + int(a["wall_hits"].sum()) + 2 * int(a["kicks"][0])
+    most = collisions + int(a["wall_hits"].sum()) + _kicked(a)
     if ncoll.min() < 0 or ncoll.max() > most:
         i = _at((ncoll < 0) | (ncoll > most))
         return (f"array 'ncoll'[{i}] = {ncoll[i]} is outside [0, {most}] (the collisions, "
                 "wall hits and kicks in 'ist', 'wall_hits' and 'kicks')")
     # the float sum catches an int64 sum that wrapped around; wall hits and kicks count too
-    hits = int(a["wall_hits"].sum()) + 2 * int(a["kicks"][0])
+    hits = int(a["wall_hits"].sum()) + _kicked(a)
     expected = 2 * collisions + hits
     if (int(ncoll.sum()) != expected
             or abs(ncoll.sum(dtype=np.float64) - float(expected)) > 1e-6 * (1 + expected)):
         return (f"the particles' collision counts ('ncoll') sum to {ncoll.sum()}, not twice the "
-                f"{collisions} collisions in 'ist' plus the wall hits and twice the kicks "
+                f"{collisions} collisions in 'ist' plus the wall hits and the particles kicked "
                 f"({hits})")
     tlast = a["tlast"]
     wrong = ~((tlast <= fs[TRUE_NOW]) & ((tlast >= 0) | (tlast == -np.inf)))
@@ -511,8 +517,9 @@ def _drive(a, n, dim):
         if np.any(params != 0) or a["kicks"][0] != 0:
             return "arrays 'kick_params' and 'kicks' are not zero in an undriven run"
         return None
-    if not np.all(params > 0):
-        return f"array 'kick_params' = {params.tolist()}: strength and rate must be positive"
+    if params[0] not in (1.0, 2.0) or not np.all(params[1:] > 0):
+        return (f"array 'kick_params' = {params.tolist()}: a kind (1 or 2) and two positive "
+                "parameters")
     now = a["fs"][T_NOW]
     p = _finite("kick_at", kick_at)
     if p:

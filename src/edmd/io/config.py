@@ -323,6 +323,25 @@ class WhiteNoiseTable(BaseModel):
                                     "collision frequency for the white-noise limit)")
 
 
+class AndersenTable(BaseModel):
+    """A heat bath: velocities redrawn at the bath temperature (edmd.Andersen)."""
+
+    model_config = _STRICT
+    kind: Literal["andersen"]
+    temperature: float = Field(gt=0, allow_inf_nan=False, description="bath temperature")
+    rate: float = Field(gt=0, allow_inf_nan=False,
+                        description="redraws per particle per unit time")
+
+
+Driving = Annotated[
+    Union[
+        Annotated[WhiteNoiseTable, Tag("[white_noise]")],
+        Annotated[AndersenTable, Tag("[andersen]")],
+    ],
+    Discriminator(_tag_by("kind")),
+]
+
+
 class ModelConfig(BaseModel):
     """[model]: what a collision does, and what drives the gas."""
 
@@ -337,20 +356,25 @@ class ModelConfig(BaseModel):
                            "more_examples": [{"model": "viscoelastic", "eps_at": 0.9,
                                               "speed": 1.0}]})
 
-    driving: WhiteNoiseTable | None = Field(
+    driving: Driving | None = Field(
         None,
         description=('energy input that makes a granular gas reach a steady state: '
                      '{ kind = "white_noise", strength, rate } (random kicks in pairs of '
-                     "opposite momentum); none by default"),
+                     'opposite momentum) or { kind = "andersen", temperature, rate } (a heat '
+                     "bath); none by default"),
         json_schema_extra={"example_value": {"kind": "white_noise", "strength": 0.5,
                                              "rate": 20.0}})
 
     def driving_model(self):
         """The :mod:`edmd.driving` model this table describes (None: no driving)."""
-        from ..driving import WhiteNoise
+        from ..driving import Andersen, WhiteNoise
 
         d = self.driving
-        return None if d is None else WhiteNoise(d.strength, d.rate)
+        if d is None:
+            return None
+        if isinstance(d, AndersenTable):
+            return Andersen(d.temperature, d.rate)
+        return WhiteNoise(d.strength, d.rate)
 
     def restitution_model(self):
         """The :mod:`edmd.restitution` model object this table describes."""
@@ -594,12 +618,13 @@ _TAGGED = {
     "[uniform]": UniformDiameters, "[bidisperse]": BidisperseDiameters,
     "[constant]": ConstantModel, "[tc]": TCModel, "[viscoelastic]": ViscoelasticModel,
     "[wall]": PlainWall, "[thermal]": ThermalWallTable, "[sawtooth]": SawtoothWallTable,
-    "[pair]": WallPair,
+    "[pair]": WallPair, "[white_noise]": WhiteNoiseTable, "[andersen]": AndersenTable,
 }
 _UNION_TAGS = {
     ("system", "diameters"): ("distribution", ["uniform", "bidisperse"]),
     ("system", "masses"): ("distribution", []),
     ("model", "restitution"): ("model", ["constant", "tc", "viscoelastic"]),
+    ("model", "driving"): ("kind", ["white_noise", "andersen"]),
     **{("boundary", a): ("kind", ["wall", "thermal", "sawtooth"]) for a in "xyz"},
     **{("boundary", a, end): ("kind", ["wall", "thermal", "sawtooth"])
        for a in "xyz" for end in ("lower", "upper")},
