@@ -20,6 +20,24 @@ def same_arrays(sim_a, sim_b):
     return all(np.array_equal(a[k], b[k]) for k in a)
 
 
+def assert_resume_matches(cfg, tmp_path, total, part):
+    """Run ``cfg`` (a config dict) to ``total`` collisions per particle in one go, and to
+    ``part`` then resumed to ``total``: both directories' thermo tables must be equal. Returns
+    the table's text."""
+    from edmd import runner
+
+    whole_dir, part_dir = str(tmp_path / "whole"), str(tmp_path / "part")
+    cfg = {**cfg, "run": {**cfg.get("run", {}), "collisions_per_particle": total}}
+    runner.run_directory(cfg, whole_dir, quiet=True)
+    cfg["run"] = {**cfg["run"], "collisions_per_particle": part}
+    runner.run_directory(cfg, part_dir, quiet=True)
+    runner.resume_directory(part_dir, collisions_per_particle=total, quiet=True)
+    with open(f"{whole_dir}/thermo.csv") as f, open(f"{part_dir}/thermo.csv") as g:
+        a, b = f.read(), g.read()
+    assert a == b
+    return a
+
+
 def collision_sequence(sim, collisions):
     """Run ``sim`` one collision at a time: the pairs (as sorted index tuples) and the times."""
     counts, pairs, times = sim.particle_collisions, [], []

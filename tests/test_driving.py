@@ -38,7 +38,7 @@ def test_steady_temperature_matches_kinetic_theory(eps):
     """The heated steady state: m ξ0² = ζ(T) T with the Enskog cooling rate (VALIDATION.md §3).
     Measured at η = 0.05, N = 2000, 30 kicks per collision time: 1 % above the a2 = 0 theory
     at ε = 0.9 (velocity correlations lower the collision rate a little)."""
-    st, sim = _driven(n=2000, eta=0.05, eps=eps, strength=0.5, rate=20.0, seed=3)
+    _, sim = _driven(n=2000, eta=0.05, eps=eps, strength=0.5, rate=20.0, seed=3)
     sim.run(collisions=60_000)
     temps = []
     for _ in range(40):
@@ -51,7 +51,7 @@ def test_steady_temperature_matches_kinetic_theory(eps):
 def test_driven_checkpoint_and_resort_change_nothing(tmp_path):
     """The kick clocks, the random stream and the partner draw (by user index) survive a
     checkpoint and the storage re-sort: the runs agree bit for bit."""
-    st, whole = _driven(resort_every=0)
+    _, whole = _driven(resort_every=0)
     whole.run(collisions=8000)
     _, part = _driven(resort_every=700)
     part.run(collisions=3000)
@@ -91,7 +91,8 @@ def test_driving_errors():
 
 
 def test_driven_run_directory_resumes_exactly(tmp_path):
-    from edmd import runner
+    from conftest import assert_resume_matches
+
     from edmd.io import config as _config
 
     with pytest.raises(_config.ConfigError, match='did you mean "white_noise"'):
@@ -99,15 +100,8 @@ def test_driven_run_directory_resumes_exactly(tmp_path):
     cfg = {"system": {"n": 300, "packing_fraction": 0.1, "seed": 2},
            "model": {"restitution": 0.9,
                      "driving": {"kind": "white_noise", "strength": 0.5, "rate": 10.0}},
-           "run": {"collisions_per_particle": 10},
            "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
-    whole, part = str(tmp_path / "whole"), str(tmp_path / "part")
-    runner.run_directory(cfg, whole, quiet=True)
-    cfg["run"]["collisions_per_particle"] = 4
-    runner.run_directory(cfg, part, quiet=True)
-    runner.resume_directory(part, collisions_per_particle=10, quiet=True)
-    with open(f"{whole}/thermo.csv") as f, open(f"{part}/thermo.csv") as g:
-        assert f.read() == g.read()
+    assert_resume_matches(cfg, tmp_path, 10, 4)
 
 
 # ---------------------------------------------------------------- the Andersen thermostat

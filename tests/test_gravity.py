@@ -74,7 +74,7 @@ def test_barometric_profile_between_thermal_walls():
 
 def test_gravity_resumes_bit_identically(tmp_path):
     st = edmd.State.random(200, 2, packing_fraction=0.15, seed=4, walls="y")
-    kw = dict(boundaries={"y": (edmd.SawtoothWall(1.5), edmd.Wall())}, gravity=(0, -1.0))
+    kw = {"boundaries": {"y": (edmd.SawtoothWall(1.5), edmd.Wall())}, "gravity": (0, -1.0)}
     whole = edmd.Simulation(st, 0.9, **kw).run(collisions=9000)
     part = edmd.Simulation(st, 0.9, **kw).run(collisions=4000)
     part.save(tmp_path / "c.npz")
@@ -100,7 +100,8 @@ def test_gravity_errors():
 def test_gravity_run_directory(tmp_path):
     """A vibrated bed from a config: sawtooth floor, gravity; thermo.csv has the potential
     energy, a resume gives the uninterrupted table."""
-    from edmd import runner
+    from conftest import assert_resume_matches
+
     from edmd.io import config as _config
 
     with pytest.raises(_config.ConfigError, match="floor"):
@@ -109,13 +110,6 @@ def test_gravity_run_directory(tmp_path):
            "model": {"restitution": 0.9},
            "boundary": {"y": {"lower": {"kind": "sawtooth", "speed": 2.0}, "upper": "wall"},
                         "gravity": [0.0, -1.0]},
-           "run": {"collisions_per_particle": 10},
            "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
-    whole, part = str(tmp_path / "whole"), str(tmp_path / "part")
-    runner.run_directory(cfg, whole, quiet=True)
-    cfg["run"]["collisions_per_particle"] = 4
-    runner.run_directory(cfg, part, quiet=True)
-    runner.resume_directory(part, collisions_per_particle=10, quiet=True)
-    with open(f"{whole}/thermo.csv") as f, open(f"{part}/thermo.csv") as h:
-        a, b = f.read(), h.read()
-    assert a == b and "potential_energy" in a.splitlines()[0]
+    table = assert_resume_matches(cfg, tmp_path, 10, 4)
+    assert "potential_energy" in table.splitlines()[0]

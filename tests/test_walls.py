@@ -251,22 +251,14 @@ def test_config_lowers_to_boundaries():
 def test_run_directory_with_walls_resumes_exactly(tmp_path):
     """A walled, driven run cut by a resume writes the thermo table (wall pressures and work
     included) an uninterrupted run writes."""
-    from edmd import runner
+    from conftest import assert_resume_matches
 
     cfg = {"system": {"n": 300, "packing_fraction": 0.15, "seed": 2},
            "model": {"restitution": 0.9},
            "boundary": {"y": {"lower": {"kind": "thermal", "temperature": 1.5},
                               "upper": {"kind": "wall", "restitution": 0.8}}, "seed": 3},
-           "run": {"collisions_per_particle": 12},
            "record": {"thermo_every": 1.0, "snapshot_every": 4.0}}
-    whole, part = str(tmp_path / "whole"), str(tmp_path / "part")
-    runner.run_directory(cfg, whole, quiet=True)
-    cfg["run"]["collisions_per_particle"] = 5
-    runner.run_directory(cfg, part, quiet=True)
-    runner.resume_directory(part, collisions_per_particle=12, quiet=True)
-    with open(f"{whole}/thermo.csv") as f, open(f"{part}/thermo.csv") as g:
-        a, b = f.read(), g.read()
-    assert a == b
+    a = assert_resume_matches(cfg, tmp_path, 12, 5)
     header = a.splitlines()[0].split(",")
     assert {"wall_pressure_y_lower", "wall_pressure_y_upper", "wall_work"} <= set(header)
     last = dict(zip(header, a.splitlines()[-1].split(",")))

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidParameterError
+from .errors import positive_finite as _positive
 
 #: Integer codes shared with the compiled wall rule (``engine/walls.py``, checked by a test).
 KIND_PERIODIC = 0
@@ -59,16 +60,6 @@ def _number(x, name, low, high, low_open=False) -> float:
     if not ok:  # also NaN
         lo = "(" if low_open else "["
         raise InvalidParameterError(f"{name} must lie in {lo}{low:g}, {high:g}], got {x!r}")
-    return x
-
-
-def _positive(x, name) -> float:
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
     return x
 
 

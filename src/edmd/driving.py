@@ -23,26 +23,16 @@ Conventions: k_B = 1; rates and strengths in the run's true time units.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import InvalidParameterError
+from .errors import positive_finite as _positive
 
 #: Codes shared with the compiled kick rule (``engine/drive.py``, checked by a test).
 KIND_WHITE_NOISE = 1
 KIND_ANDERSEN = 2
-
-
-def _positive(x, name) -> float:
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
-    return x
 
 
 class DrivingModel:

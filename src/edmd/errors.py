@@ -21,6 +21,20 @@ class CheckpointError(EdmdError, ValueError):
     """A file is not an edmd checkpoint, is truncated, or has an unknown format version."""
 
 
+def positive_finite(x, name: str) -> float:
+    """``x`` as a float if it is a positive finite number, else an InvalidParameterError that
+    names ``name`` (the one check of every model's positive parameters)."""
+    import math
+
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise InvalidParameterError(f"{name} must be positive and finite, got {x!r}")
+    return x
+
+
 class SimulationError(EdmdError, RuntimeError):
     """A run could not continue."""
 
