@@ -76,3 +76,15 @@ def test_anatomy_quick_smoke_runs():
     assert "ns per prediction" in p.stdout and "ns per collision" in p.stdout, p.stdout
     rows = [line.split() for line in p.stdout.splitlines() if line.split()[:1] in (["2D"], ["3D"])]
     assert len(rows) == 2 and all(float(r[-1]) > 0 and float(r[-2]) > 0 for r in rows), p.stdout
+
+
+def test_driven_example_runs(tmp_path):
+    """examples/driven.py (walls, gravity, white noise) runs end to end in its quick mode and
+    writes its three figures."""
+    script = SCRIPT.parents[1] / "examples" / "driven.py"
+    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "white noise" in p.stdout and "vibrated bed" in p.stdout
+    for name in ("walls_profiles.png", "vibrated_bed.png", "white_noise.png"):
+        assert (tmp_path / name).stat().st_size > 10_000

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 
@@ -27,7 +28,8 @@ AXES = ("x", "y", "z")
 class Profile(Result):
     """Slab profiles along ``axis``: ``centres`` (slab midpoints), ``density`` (particles per
     volume), ``temperature``, ``velocity`` (bins, d) mean velocity, each with ``*_err`` (the
-    standard error over ``blocks`` blocks of consecutive snapshots; NaN with one block), and
+    standard error over ``blocks`` blocks of consecutive snapshots; NaN with one block or for a
+    slab visited in one block only), and
     the number of ``snapshots``. Slabs that no particle ever visited have NaN temperature."""
 
     axis: int
@@ -109,7 +111,10 @@ def profiles(snapshots, axis="y", bins: int = 20, blocks: int = 5) -> Profile:
     def err(x):
         if x.shape[0] < 2:
             return np.full(x.shape[1:], math.nan)
-        return np.nanstd(x, axis=0, ddof=1) / math.sqrt(x.shape[0])
+        with warnings.catch_warnings():
+            # a slab empty in all blocks but one has no error: NaN, said in the docstring
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.nanstd(x, axis=0, ddof=1) / math.sqrt(x.shape[0])
 
     # the values from all snapshots at once (weights by visits), the errors from the blocks
     total = None
