@@ -27,7 +27,7 @@ def _contend(index, out_dir, rounds, barrier, holders, overlap, counter_lock, le
                     f.write("" if k % 4 == 1 else "999999999")
         barrier.wait()
         try:
-            with runner._lock(out_dir):
+            with runner.lock_run_directory(out_dir):
                 with counter_lock:
                     holders.value += 1
                     if holders.value > 1:
@@ -64,7 +64,7 @@ def test_lock_names_the_holder_and_is_freed_when_the_holder_dies(tmp_path):
     ready, done = ctx.Event(), ctx.Event()
 
     def hold():
-        with runner._lock(str(tmp_path)):
+        with runner.lock_run_directory(str(tmp_path)):
             ready.set()
             done.wait(30)
 
@@ -72,12 +72,12 @@ def test_lock_names_the_holder_and_is_freed_when_the_holder_dies(tmp_path):
     p.start()
     assert ready.wait(30)
     with pytest.raises(RunUsageError, match=f"pid {p.pid}"):
-        with runner._lock(str(tmp_path)):
+        with runner.lock_run_directory(str(tmp_path)):
             pass
     p.kill()  # dies holding it: the kernel releases the lock, the file stays
     p.join(30)
     assert os.path.exists(tmp_path / LOCK_FILE)
-    with runner._lock(str(tmp_path)):
+    with runner.lock_run_directory(str(tmp_path)):
         pass
 
 

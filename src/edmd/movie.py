@@ -53,7 +53,7 @@ def have_mp4() -> bool:
 
 
 # ----------------------------------------------------------------------------------- drawing
-def _section(state):
+def drawn_section(state):
     """(positions (n, 2), diameters (n,), mask of the particles drawn, note) for 2D or the
     z = Lz/2 cross-section of a 3D state."""
     pos = state.positions
@@ -70,7 +70,7 @@ def _section(state):
     return pos[:, :2], dd, cut, "3D: cross-section z = Lz/2"
 
 
-def _values(state, color: str, cell: float | None = None):
+def colour_values(state, color: str, cell: float | None = None):
     """Per-particle colour values and the colour-bar label."""
     if color == "speed":
         v = state.velocities
@@ -126,8 +126,8 @@ def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
     if color not in COLORS:
         raise MovieError(f"color must be one of {', '.join(COLORS)}, got {color!r}")
     box2 = np.asarray(state.box[:2], float)
-    pos, d, drawn, note = _section(state)
-    vals, label = _values(state, color)
+    pos, d, drawn, note = drawn_section(state)
+    vals, label = colour_values(state, color)
     pos, d, vals = pos[drawn], d[drawn], vals[drawn]
     gp, gd, gi = _ghosts(pos, d, box2)
     gv = vals[gi]

@@ -167,7 +167,7 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
                                          source)], source) from None
 
 
-def _per_particle_to_collisions(c: float, n: int) -> int:
+def interval_collisions(c: float, n: int) -> int:
     """Whole pair collisions for an interval of c collisions per particle (at least 1)."""
     return max(1, int(round(c * n / 2.0)))
 
@@ -229,7 +229,7 @@ def _estimate_bytes(config: Config, n: int, total_collisions: int | None) -> int
 
 
 @contextlib.contextmanager
-def _lock(out_dir: str):
+def lock_run_directory(out_dir: str):
     """One process per run directory, for the whole run.
 
     The lock is ``fcntl.flock`` on ``.edmd.lock``, held on an open file until the run ends.
@@ -465,7 +465,7 @@ class _Recorders:
         self.out_dir = out_dir
         rec = config.record
         saved = saved or {}
-        self.k_thermo = _per_particle_to_collisions(rec.thermo_every, n)
+        self.k_thermo = interval_collisions(rec.thermo_every, n)
         th = saved.get("thermo", {})
         self.thermo = ThermoLog(Every(collisions=self.k_thermo, start=int(th.get("next", 0))))
         if th.get("prev") is not None:
@@ -481,7 +481,7 @@ class _Recorders:
         self.last_frame_step = self.writer.last_step()
         self.snapshots = None
         if rec.snapshot_every > 0:
-            self.k_snap = _per_particle_to_collisions(rec.snapshot_every, n)
+            self.k_snap = interval_collisions(rec.snapshot_every, n)
             self.snapshots = _Snapshots(Every(collisions=self.k_snap, start=int(sn.get("next", 0))),
                                         self)
 
@@ -491,7 +491,7 @@ class _Recorders:
         self.subbox_rows = int(sb.get("rows", 0))
         self.subbox_written = 0
         if rec.subbox_sides:
-            self.k_sub = _per_particle_to_collisions(rec.subbox_every, n)
+            self.k_sub = interval_collisions(rec.subbox_every, n)
             self.subbox = SubBoxCounter(Every(collisions=self.k_sub, start=int(sb.get("next", 0))),
                                         rec.subbox_sides)
 
@@ -856,7 +856,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
     target_c = cfg.run.target_collisions(n)
     target_t = cfg.run.time
     _check_writable(out_dir, _estimate_bytes(cfg, n, target_c))
-    with _lock(out_dir):
+    with lock_run_directory(out_dir):
         _check_fresh(out_dir, overwrite)  # again: another process may have started meanwhile
         for name in (THERMO_FILE, TRAJECTORY_FILE, SUBBOX_FILE, CHECKPOINT_FILE):
             with contextlib.suppress(FileNotFoundError):
@@ -875,12 +875,12 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "driving": (None if cfg.model.driving is None
                         else cfg.model.driving_model().to_dict()),
             "target_collisions": target_c, "target_time": target_t,
-            "thermo_every_collisions": _per_particle_to_collisions(cfg.record.thermo_every, n),
-            "snapshot_every_collisions": (_per_particle_to_collisions(cfg.record.snapshot_every, n)
+            "thermo_every_collisions": interval_collisions(cfg.record.thermo_every, n),
+            "snapshot_every_collisions": (interval_collisions(cfg.record.snapshot_every, n)
                                           if cfg.record.snapshot_every > 0 else None),
-            "subbox_every_collisions": (_per_particle_to_collisions(cfg.record.subbox_every, n)
+            "subbox_every_collisions": (interval_collisions(cfg.record.subbox_every, n)
                                         if cfg.record.subbox_sides else None),
-            "rescale_every_collisions": (_per_particle_to_collisions(cfg.run.rescale_every, n)
+            "rescale_every_collisions": (interval_collisions(cfg.run.rescale_every, n)
                                          if cfg.run.rescale_every > 0 else None),
         }
         resolved["resumes"] = []
@@ -936,7 +936,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
     # a damaged file is a ConfigError that says how to get it back, from Python as from the CLI
     resolved, cfg = _cfg.read_resolved(res_path)
     _check_writable(out_dir, 1 << 20)
-    with _lock(out_dir):
+    with lock_run_directory(out_dir):
         sim = Simulation.load(ck)
         extra = sim.checkpoint_extra.get("runner")
         if not extra or extra.get("version") != RUNNER_STATE_VERSION:
@@ -948,7 +948,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
             # a new length replaces the old one entirely
             target_c = collisions
             if collisions_per_particle is not None:
-                target_c = _per_particle_to_collisions(collisions_per_particle, n)
+                target_c = interval_collisions(collisions_per_particle, n)
             target_t = None if time is None else float(time)
         if target_reached(sim, target_c, target_t):
             raise RunUsageError(

@@ -87,9 +87,9 @@ def colour_indices(state, mode: str) -> tuple[np.ndarray, bool]:
         return _species_index(state).astype(np.uint8), True
     if mode not in COLOR_MODES:
         raise ValueError(f"colour mode must be one of {', '.join(COLOR_MODES)}, got {mode!r}")
-    from ..movie import _values
+    from ..movie import colour_values
 
-    values, _ = _values(state, mode)
+    values, _ = colour_values(state, mode)
     top = SPEED_MAX if mode == "speed" else DENSITY_MAX
     scaled = np.nan_to_num(values / top, nan=0.0, posinf=1.0)
     return np.clip(scaled * 255.0 + 0.5, 0, 255).astype(np.uint8), False
@@ -100,9 +100,9 @@ def encode_frame(state, *, number: int, collisions_per_particle: float, time: fl
     """One frame of ``state`` (an :class:`edmd.State`) in the binary layout of the module
     docstring. 3D states are drawn as their cross-section with the plane z = L_z/2, as
     ``edmd movie`` draws them."""
-    from ..movie import _section
+    from ..movie import drawn_section
 
-    pos, diam, drawn, _ = _section(state)
+    pos, diam, drawn, _ = drawn_section(state)
     index, categorical = colour_indices(state, color)
     xy = np.ascontiguousarray(pos[drawn], dtype="<f4")
     radius = np.ascontiguousarray(0.5 * diam[drawn], dtype="<f4")

@@ -26,7 +26,7 @@ from ..runner import (
     RESOLVED_FILE,
     RunResult,
     RunUsageError,
-    _lock,
+    lock_run_directory,
     resume_directory,
 )
 
@@ -79,7 +79,7 @@ def open_source(path, overrides=()) -> Source:
     """The simulation ``path`` names: a TOML config (a new run, with ``overrides`` as
     ``edmd run --set`` takes them) or a run directory (continued from its checkpoint)."""
     from ..io.config import load_config, read_resolved
-    from ..runner import _per_particle_to_collisions, build_state
+    from ..runner import interval_collisions, build_state
     from ..simulation import Simulation
 
     path = os.fspath(path)
@@ -103,7 +103,7 @@ def open_source(path, overrides=()) -> Source:
     with open(path, encoding="utf-8") as f:
         text = f.read()
     state = build_state(cfg, text, path)
-    rescale = (_per_particle_to_collisions(cfg.run.rescale_every, state.n)
+    rescale = (interval_collisions(cfg.run.rescale_every, state.n)
                if cfg.run.rescale_every > 0 else None)
     sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale)
     return Source(sim, path, None, cfg.run.target_collisions(state.n), cfg.run.time)
@@ -145,7 +145,7 @@ def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
         if _is_run_dir(path):
             # locked against `edmd run`/`resume` from before its checkpoint is read until the
             # view ends, as a running run is; the write-back then takes the lock itself
-            held.enter_context(_lock(path))
+            held.enter_context(lock_run_directory(path))
         source = open_source(path, overrides)
         session = ViewSession(source.sim, collisions_per_frame=collisions_per_frame,
                               color=color, max_fps=max_fps,
