@@ -24,7 +24,8 @@ that a re-sort of the storage (:mod:`edmd.engine.storage`) does not change the r
 import numpy as np
 
 from .jit import kernel
-from .layout import T, V, X
+from .geometry import advance
+from .layout import V
 from .state import ENERGY, SCALE
 from .walls import gaussian, uniform
 
@@ -96,10 +97,7 @@ def on_kick(i, te, par, ev, sc, drive, grid):
     if u >= order[i]:
         u += 1
     j = drive.engine_of[u]
-    dt = te - P[j, T]
-    for k in range(dim):
-        P[j, X + k] += P[j, V + k] * dt
-    P[j, T] = te
+    advance(j, te, P, dim)
     mi = mass[i]
     mj = mass[j]
     mu = mi * mj / (mi + mj)

@@ -32,7 +32,8 @@ import numpy as np
 from .cells import cell_insert, cell_remove, linear_index
 from .collide import collide
 from .jit import kernel
-from .layout import T, V, X
+from .geometry import advance
+from .layout import X
 from .neighbours import rebuild
 from .drive import on_kick
 from .walls import on_wall
@@ -98,15 +99,6 @@ def kind_of(code):
     if code > NO_EVENT:
         return WALL
     return NONE
-
-
-@kernel(inline="always")
-def advance(i, t, P, dim):
-    """Move particle i along its straight line to engine time t (its clock becomes t)."""
-    dt = t - P[i, T]
-    for k in range(dim):
-        P[i, X + k] += P[i, V + k] * dt
-    P[i, T] = t
 
 
 @kernel(inline="always")
@@ -191,11 +183,10 @@ def on_crossing(i, code, par, grid, sc):
 
 
 @kernel()
-def on_rare(i, code, te, par, grid, nb, ev, sc, model):
+def on_rare(i, code, kind, te, par, grid, nb, ev, sc, model):
     """The handlers of the kinds that are rare in a periodic box of the cell scheme (a list
-    rebuild, a wall hit, a kick), compiled apart from the loop: inlined, their code measured
-    3–4 % of the loop's speed on periodic runs that never use them."""
-    kind = kind_of(code)
+    rebuild, a wall hit, a kick: ``kind`` of ``code``), compiled apart from the loop, whose
+    inlined code stays that of a periodic box (the measurements: benchmarks/RESULTS.md)."""
     if kind == REBUILD:
         sc.ist[REBUILDS] += 1
         return -1, (NOTHING if rebuild(i, par, grid, nb) else OVERFLOW)
@@ -219,4 +210,4 @@ def dispatch(i, te, par, grid, nb, ev, sc, model, lim):
         on_crossing(i, code, par, grid, sc)
         return -1, NOTHING
     # ("no event" only ever has an infinite time, which stops the loop before)
-    return on_rare(i, code, te, par, grid, nb, ev, sc, model)
+    return on_rare(i, code, kind, te, par, grid, nb, ev, sc, model)

@@ -8,7 +8,7 @@ pass zero z components.
 import numpy as np
 
 from .jit import kernel
-from .layout import X
+from .layout import T, V, X
 
 INF = np.inf
 
@@ -36,6 +36,15 @@ def collision_time(dx, dy, dz, dvx, dvy, dvz, sigma):
     t = max(t, 0.0)
     meet = (b < 0.0) & (disc >= 0.0)
     return t if meet else INF
+
+
+@kernel(inline="always")
+def advance(i, t, P, dim):
+    """Move particle i along its straight line to engine time t (its clock becomes t)."""
+    dt = t - P[i, T]
+    for k in range(dim):
+        P[i, X + k] += P[i, V + k] * dt
+    P[i, T] = t
 
 
 @kernel()

@@ -47,23 +47,28 @@ def first_reach(x, w, a, plane):
 
 
 @kernel(inline="always", error_model="numpy")
+def first_of_planes(P, i, k, g, t, high, low):
+    """Time until particle i (synchronised to engine time t, falling frame) first reaches the
+    lab plane ``high`` from below or ``low`` from above along axis k, and True if ``high``."""
+    x = P[i, X + k] + g[k] * 0.5 * t * t
+    w = P[i, V + k] + g[k] * t
+    up = first_reach(x, w, g[k], high)
+    down = first_reach(-x, -w, -g[k], -low)
+    return min(up, down), up <= down
+
+
+@kernel(inline="always", error_model="numpy")
 def crossing_time_falling(P, cellc, i, cellw, skin, g, t):
     """:func:`edmd.engine.cells.crossing_time` under gravity: particle i (synchronised to
     engine time t) in the falling frame; the faces of its cell are fixed in the lab."""
     best = INF
     code = -1
-    tt = 0.5 * t * t
     for k in range(cellw.shape[0]):
-        x = P[i, X + k] + g[k] * tt
-        w = P[i, V + k] + g[k] * t
-        up = first_reach(x, w, g[k], (cellc[i, k] + 1) * cellw[k] + skin)
-        down = first_reach(-x, -w, -g[k], skin - cellc[i, k] * cellw[k])
-        if up < best:
-            best = up
-            code = 2 * k + 1
-        if down < best:
-            best = down
-            code = 2 * k
+        tk, up = first_of_planes(P, i, k, g, t, (cellc[i, k] + 1) * cellw[k] + skin,
+                                 cellc[i, k] * cellw[k] - skin)
+        if tk < best:
+            best = tk
+            code = 2 * k + (1 if up else 0)
     return best, code
 
 
@@ -73,20 +78,13 @@ def wall_time_falling(P, i, box, walls, g, t):
     best = INF
     wall = -1
     r = 0.5 * P[i, D]
-    tt = 0.5 * t * t
     for k in range(box.shape[0]):
         if walls.kind[2 * k] == 0:
             continue
-        x = P[i, X + k] + g[k] * tt
-        w = P[i, V + k] + g[k] * t
-        up = first_reach(x, w, g[k], box[k] - r)
-        down = first_reach(-x, -w, -g[k], -r)
-        if up < best:
-            best = up
-            wall = 2 * k + 1
-        if down < best:
-            best = down
-            wall = 2 * k
+        tk, up = first_of_planes(P, i, k, g, t, box[k] - r, r)
+        if tk < best:
+            best = tk
+            wall = 2 * k + (1 if up else 0)
     return best, wall
 
 

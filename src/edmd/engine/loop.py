@@ -13,8 +13,8 @@ import numpy as np
 from numba import njit
 
 from .cells import build_cells
-from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, advance, dispatch, listed
-from .geometry import wrap_into_box, wrap_particle
+from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, dispatch, listed
+from .geometry import advance, wrap_into_box, wrap_particle
 from .gravity import to_lab
 from .jit import kernel
 from .layout import T, V, X
@@ -76,9 +76,10 @@ def rebase(t, par, grid, cal, sc, ev):
     shift_keys(cal, t)
     P = par.P
     dim = grid.box.shape[0]
+    falling = grid.g_norm > 0.0
     for i in range(P.shape[0]):
         advance(i, t, P, dim)
-        if grid.g_norm > 0.0:
+        if falling:
             # the falling frame of the new origin is the lab at t
             to_lab(P, i, grid.gravity, t, dim)
         P[i, T] = 0.0
