@@ -40,6 +40,7 @@ import time as _time
 
 import numpy as np
 
+from .boundary import Boundaries
 from .errors import EdmdError
 from .io.files import atomic_file
 
@@ -96,12 +97,11 @@ class Run:
         self.elastic = model.get("model", "constant") == "constant" and self.eps == 1.0
         # walls and driving (edmd.boundary, edmd.driving): the walled axes and the driving
         self.boundaries = der.get("boundaries") or {}
-        self.walled = [k for k, a in enumerate("xyz"[:self.dim]) if a in self.boundaries]
+        bounds = Boundaries.from_dict(self.boundaries)
+        self.walled = list(bounds.axes(self.dim))
         self.driving = der.get("driving")
-        walls = [w for pair in self.boundaries.values() for w in pair]
         # an equilibrium to compare with: nothing injects or removes energy
-        self.conservative = (self.driving is None and all(
-            w.get("kind") == "wall" and w.get("restitution", 1.0) == 1.0 for w in walls))
+        self.conservative = self.driving is None and bounds.conservative
         self.monodisperse = (isinstance(sysc.get("diameters", 1.0), (int, float))
                              and isinstance(sysc.get("masses", 1.0), (int, float)))
         self.diameter = (float(sysc.get("diameters", 1.0))

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, from_tagged_dict
 from .errors import positive_finite as _positive
 
 #: Integer codes shared with the compiled wall rule (``engine/walls.py``, checked by a test).
@@ -159,14 +159,7 @@ _CLASSES = {"wall": Wall, "thermal": ThermalWall, "sawtooth": SawtoothWall}
 
 def wall_from_dict(d: dict) -> WallModel:
     """Inverse of ``wall.to_dict()``."""
-    d = dict(d)
-    kind = d.pop("kind", None)
-    if kind not in _CLASSES:
-        raise InvalidParameterError(f"unknown wall kind {kind!r}; expected one of {sorted(_CLASSES)}")
-    try:
-        return _CLASSES[kind](**d)
-    except TypeError as exc:
-        raise InvalidParameterError(f"bad parameters for a {kind} wall: {exc}") from None
+    return from_tagged_dict(d, "kind", _CLASSES, "wall kind")
 
 
 def _as_pair(spec, axis):

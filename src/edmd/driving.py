@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameterError
+from .errors import from_tagged_dict
 from .errors import positive_finite as _positive
 
 #: Codes shared with the compiled kick rule (``engine/drive.py``, checked by a test).
@@ -90,12 +90,5 @@ def driving_from_dict(d: dict | None) -> DrivingModel | None:
     """Inverse of ``driving.to_dict()`` (None: no driving)."""
     if d is None:
         return None
-    d = dict(d)
-    name = d.pop("driving", None)
-    classes = {"white_noise": WhiteNoise, "andersen": Andersen}
-    if name not in classes:
-        raise InvalidParameterError(f"unknown driving {name!r}; expected one of {sorted(classes)}")
-    try:
-        return classes[name](**d)
-    except TypeError as exc:
-        raise InvalidParameterError(f"bad parameters for {name} driving: {exc}") from None
+    return from_tagged_dict(d, "driving", {"white_noise": WhiteNoise, "andersen": Andersen},
+                            "driving")

@@ -35,6 +35,20 @@ def positive_finite(x, name: str) -> float:
     return x
 
 
+def from_tagged_dict(d: dict, key: str, classes: dict, what: str):
+    """The model object a ``to_dict()`` described: ``d[key]`` names its class in ``classes``,
+    the other entries are its parameters; an InvalidParameterError names ``what`` went wrong
+    (the one inverse of every model's ``to_dict``)."""
+    d = dict(d)
+    name = d.pop(key, None)
+    if name not in classes:
+        raise InvalidParameterError(f"unknown {what} {name!r}; expected one of {sorted(classes)}")
+    try:
+        return classes[name](**d)
+    except TypeError as exc:
+        raise InvalidParameterError(f"bad parameters for {what} {name!r}: {exc}") from None
+
+
 class SimulationError(EdmdError, RuntimeError):
     """A run could not continue."""
 

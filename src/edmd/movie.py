@@ -223,12 +223,14 @@ def walled_axes(run_dir) -> tuple[int, ...]:
     has no such file)."""
     import json
 
+    from .boundary import Boundaries
+
     try:
         with open(os.path.join(os.fspath(run_dir), "config.resolved.json")) as f:
             walls = (json.load(f).get("derived") or {}).get("boundaries") or {}
     except (OSError, ValueError):
         return ()
-    return tuple(k for k, a in enumerate("xyz") if a in walls)
+    return Boundaries.from_dict(walls).axes(3)
 
 
 def _values_label(color):

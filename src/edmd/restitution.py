@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, from_tagged_dict
 
 #: Integer codes shared with the compiled collision rule (``engine/collide.py``).
 KIND_CONSTANT = 0
@@ -200,14 +200,5 @@ def as_model(restitution) -> RestitutionModel:
 
 def from_dict(d: dict) -> RestitutionModel:
     """Inverse of ``model.to_dict()``."""
-    d = dict(d)
-    name = d.pop("model", None)
-    classes = {"constant": Constant, "tc": TC, "viscoelastic": Viscoelastic}
-    if name not in classes:
-        raise InvalidParameterError(
-            f"unknown restitution model {name!r}; expected one of {sorted(classes)}"
-        )
-    try:
-        return classes[name](**d)
-    except TypeError as exc:
-        raise InvalidParameterError(f"bad parameters for restitution model {name!r}: {exc}") from None
+    return from_tagged_dict(d, "model", {"constant": Constant, "tc": TC,
+                                         "viscoelastic": Viscoelastic}, "restitution model")

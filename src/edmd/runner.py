@@ -157,7 +157,7 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
             sc.n, sc.dim, packing_fraction=sc.packing_fraction, box=sc.box,
             temperature=sc.temperature, diameters=diam, masses=masses, seed=sc.seed,
             velocity_distribution=sc.velocity_distribution, method=sc.placement,
-            walls=config.boundary.walled_axes())
+            walls=config.boundary.boundaries().axes(sc.dim))
     except InvalidStateError as exc:
         key = ("system", "box" if sc.box is not None else "packing_fraction")
         line = _cfg.find_key_line(text, key) if text else None

@@ -501,7 +501,7 @@ class BoundaryConfig(BaseModel):
 
     def walled_axes(self) -> str:
         """The names of the axes with walls, e.g. "y"."""
-        return "".join(a for a in "xyz" if getattr(self, a) != "periodic")
+        return "".join("xyz"[k] for k in self.boundaries().axes(3))
 
 
 class RunConfig(BaseModel):
