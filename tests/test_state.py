@@ -7,6 +7,7 @@ import pytest
 
 import edmd
 from edmd.engine.placement import find_overlap
+from edmd.errors import InvalidParameterError
 
 
 @pytest.mark.parametrize("dim,eta", [(2, 0.05), (2, 0.3), (2, 0.55), (2, 0.70),
@@ -113,3 +114,29 @@ def test_particles_at_rest_cannot_reach_a_collision_count():
         sim.run(collisions=1)
     sim.run(time=5.0)  # a time stop is fine
     assert sim.time == 5.0
+
+
+def test_per_particle_to_collisions_is_the_one_conversion():
+    from edmd.state import per_particle_to_collisions as conv
+
+    # c collisions per particle of N particles are c N / 2 pair collisions
+    assert conv(2.0, 100) == 100
+    # rounded up: the first count at which c is reached, never a shorter run or interval
+    assert conv(1.0, 201) == 101
+    assert conv(0.25, 100) == 13      # 12.5 -> 13 (round() would give 12)
+    # round-off in c does not make an instant one collision late
+    assert conv(0.3, 200) == 30 and conv(3 * 0.1, 200) == 30
+    # a positive request is at least one collision; zero is zero
+    assert conv(1e-12, 10) == 1 and conv(0.001, 200) == 1
+    assert conv(0.0, 201) == 0
+    for bad in (-1.0, math.inf, math.nan, "many"):
+        with pytest.raises(InvalidParameterError, match="collisions per particle"):
+            conv(bad, 10)
+
+
+def test_every_caller_uses_the_one_conversion():
+    from edmd import observe, runner
+    from edmd.state import per_particle_to_collisions
+
+    assert observe.per_particle_to_collisions is per_particle_to_collisions
+    assert runner.interval_collisions is per_particle_to_collisions

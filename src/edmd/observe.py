@@ -32,6 +32,7 @@ import numpy as np
 
 from .analysis.thermalization import sonine_a2
 from .errors import InvalidParameterError
+from .state import per_particle_to_collisions
 
 __all__ = [
     "Trigger", "Every", "LogSpaced", "Observer", "ThermoLog", "VelocitySampler",
@@ -42,19 +43,6 @@ _UNITS = ("collisions", "per_particle", "time")
 
 
 # ---------------------------------------------------------------------------------- helpers
-def per_particle_to_collisions(c: float, n: int) -> int:
-    """The first pair-collision count C with 2C/N >= c, i.e. ceil(c N / 2).
-
-    A value of c N / 2 within a relative 1e-9 of an integer is taken to be that integer, so that
-    round-off in c (e.g. 3 × 0.1) never pushes an instant one collision late.
-    """
-    x = float(c) * n / 2.0
-    r = round(x)
-    if abs(x - r) <= 1e-9 * max(1.0, abs(x)):
-        return int(r)
-    return int(math.ceil(x))
-
-
 def _positive_number(x, name) -> float:
     try:
         f = float(x)

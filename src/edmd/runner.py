@@ -20,8 +20,9 @@ outgrown, and a run started with ``overwrite`` (``--force``) removes them all.
 :func:`run_directory` starts a run, :func:`resume_directory` continues one — after an
 interruption or to a new length — bit-identically: a run interrupted and resumed ends in the same
 state, with the same thermo rows, as one run straight through. Recording instants are whole
-pair-collision counts (intervals given in collisions per particle are rounded to whole
-collisions), so they never depend on where a run was cut.
+pair-collision counts (intervals given in collisions per particle are rounded up to whole
+collisions by :func:`edmd.state.per_particle_to_collisions`), so they never depend on where a run
+was cut.
 
 Ctrl-C / SIGTERM during a run finish the current chunk (a fraction of a second), write the logs
 and a checkpoint, and return a :class:`RunResult` with ``status="interrupted"``; a second
@@ -59,6 +60,7 @@ from .io import config as _cfg
 from .io.config import Config, ConfigError, ConfigProblem
 from .io.files import atomic_write_text
 from .observe import Observer
+from .state import per_particle_to_collisions
 
 __all__ = ["run_directory", "resume_directory", "build_state", "RunResult", "RunUsageError",
            "run_source", "remove_derived",
@@ -167,9 +169,9 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
                                          source)], source) from None
 
 
-def interval_collisions(c: float, n: int) -> int:
-    """Whole pair collisions for an interval of c collisions per particle (at least 1)."""
-    return max(1, int(round(c * n / 2.0)))
+#: Pair collisions for c collisions per particle: the one conversion of edmd.state (kept under
+#: this name for callers that import it from here).
+interval_collisions = per_particle_to_collisions
 
 
 def _check_record(config: Config, state, text: str | None = None,
@@ -465,7 +467,7 @@ class _Recorders:
         self.out_dir = out_dir
         rec = config.record
         saved = saved or {}
-        self.k_thermo = interval_collisions(rec.thermo_every, n)
+        self.k_thermo = per_particle_to_collisions(rec.thermo_every, n)
         th = saved.get("thermo", {})
         self.thermo = ThermoLog(Every(collisions=self.k_thermo, start=int(th.get("next", 0))))
         if th.get("prev") is not None:
@@ -481,7 +483,7 @@ class _Recorders:
         self.last_frame_step = self.writer.last_step()
         self.snapshots = None
         if rec.snapshot_every > 0:
-            self.k_snap = interval_collisions(rec.snapshot_every, n)
+            self.k_snap = per_particle_to_collisions(rec.snapshot_every, n)
             self.snapshots = _Snapshots(Every(collisions=self.k_snap, start=int(sn.get("next", 0))),
                                         self)
 
@@ -491,7 +493,7 @@ class _Recorders:
         self.subbox_rows = int(sb.get("rows", 0))
         self.subbox_written = 0
         if rec.subbox_sides:
-            self.k_sub = interval_collisions(rec.subbox_every, n)
+            self.k_sub = per_particle_to_collisions(rec.subbox_every, n)
             self.subbox = SubBoxCounter(Every(collisions=self.k_sub, start=int(sb.get("next", 0))),
                                         rec.subbox_sides)
 
@@ -875,12 +877,12 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "driving": (None if cfg.model.driving is None
                         else cfg.model.driving_model().to_dict()),
             "target_collisions": target_c, "target_time": target_t,
-            "thermo_every_collisions": interval_collisions(cfg.record.thermo_every, n),
-            "snapshot_every_collisions": (interval_collisions(cfg.record.snapshot_every, n)
+            "thermo_every_collisions": per_particle_to_collisions(cfg.record.thermo_every, n),
+            "snapshot_every_collisions": (per_particle_to_collisions(cfg.record.snapshot_every, n)
                                           if cfg.record.snapshot_every > 0 else None),
-            "subbox_every_collisions": (interval_collisions(cfg.record.subbox_every, n)
+            "subbox_every_collisions": (per_particle_to_collisions(cfg.record.subbox_every, n)
                                         if cfg.record.subbox_sides else None),
-            "rescale_every_collisions": (interval_collisions(cfg.run.rescale_every, n)
+            "rescale_every_collisions": (per_particle_to_collisions(cfg.run.rescale_every, n)
                                          if cfg.run.rescale_every > 0 else None),
         }
         resolved["resumes"] = []
@@ -948,7 +950,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
             # a new length replaces the old one entirely
             target_c = collisions
             if collisions_per_particle is not None:
-                target_c = interval_collisions(collisions_per_particle, n)
+                target_c = per_particle_to_collisions(collisions_per_particle, n)
             target_t = None if time is None else float(time)
         if target_reached(sim, target_c, target_t):
             raise RunUsageError(

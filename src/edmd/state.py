@@ -13,7 +13,7 @@ import numpy as np
 
 from .engine import validate as _validate
 from .engine.geometry import wrap_into_box
-from .errors import InvalidStateError
+from .errors import InvalidParameterError, InvalidStateError
 
 #: Largest packing fraction State.random reaches, per dimension.
 MAX_PACKING = {2: 0.70, 3: 0.50}
@@ -21,6 +21,34 @@ MAX_PACKING = {2: 0.70, 3: 0.50}
 RSA_LIMIT = {2: 0.40, 3: 0.25}
 #: A pair closer than (1 - OVERLAP_TOL) σ_ij is an overlap.
 OVERLAP_TOL = 1e-10
+
+
+def per_particle_to_collisions(c: float, n: int) -> int:
+    """The pair-collision count C that c collisions per particle of N = ``n`` particles stand for.
+
+    Convention: a collision involves two particles, so c collisions per particle are c N / 2
+    pair collisions (c = 2C/N).  This is the one conversion in edmd: run lengths, sample and
+    record intervals, Every(per_particle=...) instants and melts all call it.
+
+    Rounding rule: C = ceil(c N / 2), the first count at which at least c collisions per
+    particle have happened, so that a run or interval is never shorter than asked for; a
+    positive c gives at least 1 (an interval of zero collisions would never advance), and
+    c = 0 gives 0.  A value of c N / 2 within a relative 1e-9 of an integer is taken to be that
+    integer, so that round-off in c (e.g. 3 × 0.1) never makes an instant one collision late.
+
+    Raises InvalidParameterError for a negative, infinite or NaN c.
+    """
+    try:
+        x = float(c) * n / 2.0
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"collisions per particle must be a number >= 0, got {c!r}") from None
+    if not (x >= 0.0 and math.isfinite(x)):
+        raise InvalidParameterError(
+            f"collisions per particle must be a finite number >= 0, got {c!r}")
+    r = round(x)
+    count = int(r) if abs(x - r) <= 1e-9 * max(1.0, x) else int(math.ceil(x))
+    return max(count, 1) if float(c) > 0.0 else 0
 
 
 def particle_volumes(diameters: np.ndarray, dim: int) -> np.ndarray:
@@ -336,7 +364,7 @@ class State:
             from .simulation import Simulation
 
             sim = Simulation(state, restitution=1.0)
-            sim.run(collisions=int(math.ceil(melt * n / 2)))
+            sim.run(collisions=per_particle_to_collisions(melt, n))
             # the melt randomises positions only; velocities are drawn afresh
             r = sim.state.positions
         if walled:

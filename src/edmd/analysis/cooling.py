@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 from ..errors import InvalidParameterError
+from ..state import per_particle_to_collisions
 from . import theory
 from .eos import block_average
 from .result import Result
@@ -564,7 +565,7 @@ def cooling_run(state, eps, collisions_per_particle: float = 50.0, samples: int 
     samples = int(samples)
     if samples < 1:
         raise InvalidParameterError("samples must be >= 1")
-    total = int(math.ceil(float(collisions_per_particle) * n / 2.0))
+    total = per_particle_to_collisions(collisions_per_particle, n)
     stops = np.linspace(0, total, samples + 1).round().astype(np.int64)
     t_start, c_start = sim.time, sim.collisions
     masses = state.masses

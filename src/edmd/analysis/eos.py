@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameterError
+from ..state import per_particle_to_collisions
 from . import theory
 from .result import Result
 
@@ -190,11 +191,6 @@ class EOSResult(Result):
         return ax
 
 
-def _collisions(c_per_particle, n) -> int:
-    c = float(c_per_particle)
-    if not (c >= 0 and math.isfinite(c)):
-        raise InvalidParameterError(f"collisions per particle must be >= 0, got {c_per_particle!r}")
-    return int(math.ceil(c * n / 2.0))
 
 
 def equation_of_state(sim, collisions_equilibrate: float = 50.0, blocks: int = 20,
@@ -228,8 +224,8 @@ def equation_of_state(sim, collisions_equilibrate: float = 50.0, blocks: int = 2
     n, dim = st.n, st.dim
     sigma, m = float(st.diameters[0]), float(st.masses[0])
     eta = st.packing_fraction
-    ceq = _collisions(collisions_equilibrate, n)
-    cblk = _collisions(collisions_per_block, n)
+    ceq = per_particle_to_collisions(collisions_equilibrate, n)
+    cblk = per_particle_to_collisions(collisions_per_block, n)
     if cblk < 1:
         raise InvalidParameterError("collisions_per_block must give at least one collision")
     if ceq:

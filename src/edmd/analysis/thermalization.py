@@ -46,6 +46,7 @@ import numpy as np
 from scipy import optimize, special
 
 from ..errors import InvalidParameterError
+from ..state import per_particle_to_collisions
 from . import theory
 from .result import Result
 from .velocities import _reduced_velocities, _fit
@@ -805,8 +806,8 @@ def run_relaxation(state, *, sample_every: float = 0.25, duration: float = 30.0,
 
     sim = Simulation(state, restitution=restitution)
     n = state.n
-    step = max(1, int(round(sample_every * n / 2.0)))
-    total = int(math.ceil(duration * n / 2.0))
+    step = per_particle_to_collisions(sample_every, n)
+    total = per_particle_to_collisions(duration, n)
     vs, ts, cs = [sim.velocities], [sim.time], [sim.collisions_per_particle]
     while sim.collisions < total:
         sim.run(collisions=min(step, total - sim.collisions))

@@ -40,7 +40,7 @@ from pydantic_core import PydanticCustomError
 
 from ..engine.layout import INDEX
 from ..errors import EdmdError
-from ..state import MAX_PACKING
+from ..state import MAX_PACKING, per_particle_to_collisions
 
 __all__ = [
     "ConfigError", "ConfigProblem", "Config", "SystemConfig", "ModelConfig", "BoundaryConfig",
@@ -512,7 +512,7 @@ class RunConfig(BaseModel):
         None, gt=0,
         description=("run length in collisions per particle c = 2 C / N (default "
                      f"{DEFAULT_COLLISIONS_PER_PARTICLE:g} when neither collisions nor time is "
-                     "given); rounded to whole pair collisions"),
+                     "given); rounded up to whole pair collisions"),
         json_schema_extra={"example_value": DEFAULT_COLLISIONS_PER_PARTICLE})
     collisions: int | None = Field(None, ge=1, le=MAX_COLLISIONS,
                                    description="run length in pair collisions C, instead of "
@@ -543,7 +543,7 @@ class RunConfig(BaseModel):
         if self.collisions is not None:
             return self.collisions
         if self.collisions_per_particle is not None:
-            return max(1, int(round(self.collisions_per_particle * n / 2)))
+            return per_particle_to_collisions(self.collisions_per_particle, n)
         return None
 
 
@@ -607,7 +607,7 @@ class Config(BaseModel):
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")
         c = self.run.collisions_per_particle
-        if c is not None and c * self.system.n / 2 > MAX_COLLISIONS:
+        if c is not None and per_particle_to_collisions(c, self.system.n) > MAX_COLLISIONS:
             raise _conflict("run.collisions_per_particle",
                             f"collisions_per_particle = {c:g} with n = {self.system.n} is more "
                             f"than the {MAX_COLLISIONS} pair collisions a run can count")
