@@ -24,14 +24,13 @@ Example::
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 
 import numpy as np
 
 from .analysis.thermalization import sonine_a2
 from .errors import InvalidParameterError
+from .io import thermo as _thermo
 from .state import per_particle_to_collisions
 
 __all__ = [
@@ -350,9 +349,6 @@ class ThermoLog(Observer):
     run continues the table.
     """
 
-    _HEAD = ("time", "collisions", "collisions_per_particle", "temperature")
-    _TAIL = ("kinetic_energy", "pressure", "compressibility", "a2", "dissipated_energy")
-
     def __init__(self, trigger: Trigger):
         super().__init__(trigger)
         self._rows: list[tuple] = []
@@ -373,15 +369,9 @@ class ThermoLog(Observer):
         self._species_n = counts
         self.species = [{"index": s, "diameter": float(d), "mass": float(m), "count": int(c)}
                         for s, ((d, m), c) in enumerate(zip(uniq, counts))]
-        comps = "xyz"[: self._dim]
         self._walled = sim.boundaries.axes(self._dim)
-        walls = [f"wall_pressure_{'xyz'[k]}_{end}" for k in self._walled
-                 for end in ("lower", "upper")]
         self._gravity = bool(np.any(sim.gravity))
-        self._columns = (list(self._HEAD) + [f"temperature_{s}" for s in range(len(uniq))]
-                         + list(self._TAIL) + [f"momentum_{c}" for c in comps]
-                         + ["collision_rate"] + walls + (["wall_work"] if walls else [])
-                         + (["potential_energy"] if self._gravity else []))
+        self._columns = _thermo.columns(len(uniq), self._dim, self._walled, self._gravity)
 
     def state_dict(self) -> dict:
         """What a resumed run needs to continue the log exactly: the previous sample (time,
@@ -447,7 +437,7 @@ class ThermoLog(Observer):
         return list(self._columns or [])
 
     def _dtype(self):
-        return np.dtype([(c, np.int64 if c == "collisions" else np.float64) for c in self.columns])
+        return _thermo.dtype(self.columns)
 
     def to_records(self) -> np.recarray:
         """The table as a NumPy record array (``rec["temperature"]`` or ``rec.temperature``)."""
@@ -474,29 +464,18 @@ class ThermoLog(Observer):
         return df
 
     def to_csv(self, path) -> None:
-        """Write the table as comma-separated values with one header line of column names.
+        """Write the table as comma-separated values with one header line of column names
+        (the format of :mod:`edmd.io.thermo`).
 
         Floats are written with ``repr`` (shortest exact form; NaN as ``nan``), so
         :meth:`read_csv` gives back exactly the values of :meth:`to_records`.
         """
-        with open(os.fspath(path), "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(self.columns)
-            for row in self._rows:
-                w.writerow([repr(x) if isinstance(x, float) else str(x) for x in row])
+        _thermo.write(path, self.columns, self._rows)
 
     @staticmethod
     def read_csv(path) -> np.recarray:
         """Read a file written by :meth:`to_csv` into a record array (``collisions`` as int64)."""
-        with open(os.fspath(path), newline="") as f:
-            rows = list(csv.reader(f))
-        if not rows:
-            raise InvalidParameterError(f"{path} is empty: not a ThermoLog CSV file")
-        header, body = rows[0], rows[1:]
-        dtype = np.dtype([(c, np.int64 if c == "collisions" else np.float64) for c in header])
-        conv = [int if c == "collisions" else float for c in header]
-        data = [tuple(f(x) for f, x in zip(conv, r)) for r in body]
-        return np.rec.array(np.array(data, dtype=dtype))
+        return _thermo.read(path)
 
 
 class VelocitySampler(Observer):

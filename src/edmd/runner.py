@@ -58,6 +58,7 @@ except ImportError:  # pragma: no cover - not a POSIX system
 from .errors import EdmdError, InvalidStateError, SimulationError
 from .io import config as _cfg
 from .io.config import Config, ConfigError, ConfigProblem
+from .io import thermo as _thermo
 from .io.files import atomic_write_text
 from .observe import Observer
 from .state import per_particle_to_collisions
@@ -432,13 +433,6 @@ def _check_csv(path: str, rows: int, fix: str, last: tuple[float, int] | None = 
                 f"{last[1]} collisions, t = {last[0]!r}: the file was edited or replaced; {fix}")
 
 
-def _fmt(x) -> str:
-    """CSV cell text exactly as ThermoLog.to_csv writes it (floats by repr: exact)."""
-    if isinstance(x, (float, np.floating)):
-        return repr(float(x))
-    return str(int(x)) if isinstance(x, (int, np.integer)) else str(x)
-
-
 def _truncate_csv(path: str, rows: int) -> None:
     """Keep the header and the first ``rows`` data rows of a CSV file (atomically)."""
     if not os.path.exists(path):
@@ -516,15 +510,11 @@ class _Recorders:
         with ``sync`` also force them to disk (before a checkpoint)."""
         n_new = len(self.thermo) - self.thermo_written
         if n_new > 0:
-            rec = self.thermo.to_records()
-            new = rec[self.thermo_written:]
-            fresh = not os.path.exists(self.thermo_path) or self.thermo_rows == 0
-            with open(self.thermo_path, "w" if fresh else "a", newline="") as f:
-                w = csv.writer(f)
-                if fresh:
-                    w.writerow(self.thermo.columns)
-                for row in new:
-                    w.writerow([_fmt(x) for x in row.tolist()])
+            new = [row.tolist() for row in self.thermo.to_records()[self.thermo_written:]]
+            if not os.path.exists(self.thermo_path) or self.thermo_rows == 0:
+                _thermo.write(self.thermo_path, self.thermo.columns, new)
+            else:
+                _thermo.append(self.thermo_path, new)
             self.thermo_written += n_new
             self.thermo_rows += n_new
         if self.subbox is not None:
@@ -539,7 +529,7 @@ class _Recorders:
                         w.writerow(["time", "collisions"]
                                    + [f"n_{s:g}" for s in self.subbox.sides])
                     for k in range(self.subbox_written, counts.shape[0]):
-                        w.writerow([_fmt(float(times[k])), str(int(colls[k]))]
+                        w.writerow([_thermo.format_cell(float(times[k])), str(int(colls[k]))]
                                    + [str(int(x)) for x in counts[k]])
                 self.subbox_written += n_new
                 self.subbox_rows += n_new

@@ -66,6 +66,7 @@ import traceback
 import numpy as np
 
 from .errors import EdmdError
+from .io import thermo as _thermo
 from .io.files import atomic_file, atomic_write_text
 
 __all__ = ["run_sweep", "sweep_report", "load_sweep", "SweepResult", "SweepError", "Sweep",
@@ -266,15 +267,6 @@ def load_sweep(sweep) -> Sweep:
 
 
 # --------------------------------------------------------------------------------- one run
-def _read_thermo(path: str) -> dict:
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2:
-        return {}
-    head, data = rows[0], np.array(rows[1:], dtype=float)
-    return {h: data[:, i] for i, h in enumerate(head)}
-
-
 def _finite(x) -> float:
     x = float(x)
     return x if math.isfinite(x) else math.nan
@@ -300,7 +292,7 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
         resolved = json.load(f)
     cfg = _cfg.config_from_resolved(resolved)
     n, dim = cfg.system.n, cfg.system.dim
-    th = _read_thermo(os.path.join(run_dir, THERMO_FILE))
+    th = _thermo.read_columns(os.path.join(run_dir, THERMO_FILE))
     model = cfg.model.restitution_model()
     eps = getattr(model, "eps", None)
     out = {"n": n, "dim": dim,

@@ -1,0 +1,104 @@
+"""The thermo CSV format: the one owner of how a :class:`edmd.observe.ThermoLog` table looks on
+disk (``thermo.csv`` of a run directory, :meth:`ThermoLog.to_csv`).
+
+The format: one header line of column names (:func:`columns`), then one line per sample, written
+by :mod:`csv` with its default dialect (comma separated, ``\\r\\n`` line ends). ``collisions`` is
+an integer; every other column is a float written with ``repr`` (the shortest text that reads
+back to the same float64; NaN as ``nan``, infinities as ``inf``), so reading a file back gives
+exactly the values that were written.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+
+__all__ = ["HEAD", "TAIL", "INTEGER_COLUMNS", "columns", "dtype", "format_cell", "write",
+           "append", "read", "read_columns"]
+
+#: The first columns of every table: time, pair collisions C, c = 2C/N, temperature T.
+HEAD = ("time", "collisions", "collisions_per_particle", "temperature")
+#: The columns after the per-species temperatures.
+TAIL = ("kinetic_energy", "pressure", "compressibility", "a2", "dissipated_energy")
+#: Columns stored as int64 (all others are float64).
+INTEGER_COLUMNS = ("collisions",)
+
+_AXES = "xyz"
+
+
+def columns(n_species: int, dim: int, walled_axes: Sequence[int] = (),
+            gravity: bool = False) -> list[str]:
+    """The column names, in order, of a table of ``n_species`` species in ``dim`` dimensions.
+
+    ``walled_axes``: the indices (0 = x, ...) of the axes bounded by walls, each adding a
+    ``wall_pressure_<axis>_lower`` and ``_upper`` column, and one ``wall_work`` column after
+    them; ``gravity`` adds ``potential_energy``. :class:`edmd.observe.ThermoLog` documents what
+    each column means.
+    """
+    walls = [f"wall_pressure_{_AXES[k]}_{end}" for k in walled_axes for end in ("lower", "upper")]
+    return (list(HEAD) + [f"temperature_{s}" for s in range(n_species)] + list(TAIL)
+            + [f"momentum_{c}" for c in _AXES[:dim]] + ["collision_rate"] + walls
+            + (["wall_work"] if walls else []) + (["potential_energy"] if gravity else []))
+
+
+def dtype(names: Sequence[str]) -> np.dtype:
+    """The record dtype of a table with these columns (int64 for ``collisions``, else float64)."""
+    return np.dtype([(c, np.int64 if c in INTEGER_COLUMNS else np.float64) for c in names])
+
+
+def format_cell(x) -> str:
+    """The text of one cell: floats by ``repr`` of the Python float (exact), integers in
+    decimal."""
+    if isinstance(x, (float, np.floating)):
+        return repr(float(x))
+    return str(int(x)) if isinstance(x, (int, np.integer)) else str(x)
+
+
+def _write_rows(f, rows: Iterable[Iterable]) -> None:
+    w = csv.writer(f)
+    for row in rows:
+        w.writerow([format_cell(x) for x in row])
+
+
+def write(path, names: Sequence[str], rows: Iterable[Iterable]) -> None:
+    """Write a new file (replacing one there): the header line of ``names``, then ``rows``."""
+    with open(os.fspath(path), "w", newline="", encoding="utf-8") as f:
+        csv.writer(f).writerow(list(names))
+        _write_rows(f, rows)
+
+
+def append(path, rows: Iterable[Iterable]) -> None:
+    """Append ``rows`` to a file :func:`write` started (their columns must be its columns)."""
+    with open(os.fspath(path), "a", newline="", encoding="utf-8") as f:
+        _write_rows(f, rows)
+
+
+def read(path) -> np.recarray:
+    """Read a file :func:`write` wrote into a record array (``collisions`` as int64); a file of
+    only a header gives an empty array with its columns.
+
+    Raises InvalidParameterError for an empty file.
+    """
+    with open(os.fspath(path), newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise InvalidParameterError(f"{path} is empty: not a ThermoLog CSV file")
+    header, body = rows[0], rows[1:]
+    conv = [int if c in INTEGER_COLUMNS else float for c in header]
+    data = [tuple(f(x) for f, x in zip(conv, r)) for r in body]
+    return np.rec.array(np.array(data, dtype=dtype(header)))
+
+
+def read_columns(path) -> dict[str, np.ndarray]:
+    """The columns of a thermo file as float64 arrays by name; ``{}`` for a file without data
+    rows (empty, or a header only)."""
+    with open(os.fspath(path), newline="", encoding="utf-8") as f:
+        if sum(1 for _ in zip(range(2), csv.reader(f))) < 2:
+            return {}
+    table = read(path)
+    return {name: np.asarray(table[name], dtype=np.float64) for name in table.dtype.names}

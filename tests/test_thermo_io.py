@@ -1,0 +1,68 @@
+"""The thermo CSV format (edmd.io.thermo): its exact header, and a write/append/read round trip
+that gives back every value bit for bit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from edmd.errors import InvalidParameterError
+from edmd.io import thermo
+
+PLAIN_2D = ("time,collisions,collisions_per_particle,temperature,temperature_0,kinetic_energy,"
+            "pressure,compressibility,a2,dissipated_energy,momentum_x,momentum_y,collision_rate")
+
+
+def test_the_exact_header_of_one_species_in_2d(tmp_path):
+    names = thermo.columns(1, 2)
+    assert ",".join(names) == PLAIN_2D
+    path = tmp_path / "thermo.csv"
+    thermo.write(path, names, [])
+    # the csv module's default dialect: comma separated, \r\n line ends
+    assert path.read_bytes() == (PLAIN_2D + "\r\n").encode()
+
+
+def test_the_header_with_species_walls_and_gravity():
+    names = thermo.columns(2, 3, walled_axes=(1, 2), gravity=True)
+    assert names == [
+        "time", "collisions", "collisions_per_particle", "temperature", "temperature_0",
+        "temperature_1", "kinetic_energy", "pressure", "compressibility", "a2",
+        "dissipated_energy", "momentum_x", "momentum_y", "momentum_z", "collision_rate",
+        "wall_pressure_y_lower", "wall_pressure_y_upper", "wall_pressure_z_lower",
+        "wall_pressure_z_upper", "wall_work", "potential_energy"]
+    assert thermo.dtype(names)["collisions"] == np.int64
+    assert all(thermo.dtype(names)[c] == np.float64 for c in names if c != "collisions")
+
+
+def test_write_append_read_round_trip_is_exact(tmp_path):
+    names = ["time", "collisions", "temperature", "pressure"]
+    first = [(0.0, 0, 1.0, math.nan), (0.1 + 0.2, 7, 1 / 3, math.inf)]
+    # numpy scalars (rows of a record array) are written as the plain numbers they hold
+    later = [(np.float64(5e-324), np.int64(2**62), np.float64(-0.0), np.float64(1e300))]
+    path = tmp_path / "thermo.csv"
+    thermo.write(path, names, first)
+    thermo.append(path, later)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    assert lines[2] == "0.30000000000000004,7,0.3333333333333333,inf"
+    assert lines[3] == f"5e-324,{2**62},-0.0,1e+300"
+    back = thermo.read(path)
+    assert back.dtype.names == tuple(names) and back["collisions"].dtype == np.int64
+    want = np.array(first + [tuple(x.item() for x in later[0])], dtype=thermo.dtype(names))
+    for name in names:
+        assert np.array_equal(back[name], want[name], equal_nan=name != "collisions")
+    assert math.copysign(1.0, back["temperature"][2]) == -1.0
+    cols = thermo.read_columns(path)
+    assert set(cols) == set(names) and cols["collisions"].dtype == np.float64
+    assert cols["collisions"].tolist() == [0.0, 7.0, float(2**62)]
+
+
+def test_files_without_rows(tmp_path):
+    head_only = tmp_path / "head.csv"
+    thermo.write(head_only, ["time", "collisions"], [])
+    assert len(thermo.read(head_only)) == 0
+    assert thermo.read_columns(head_only) == {}
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    assert thermo.read_columns(empty) == {}
+    with pytest.raises(InvalidParameterError, match="empty"):
+        thermo.read(empty)
