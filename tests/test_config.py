@@ -326,3 +326,45 @@ def test_contradictions_stay_errors():
     assert "not both" in p.message and p.origin.startswith("--set system.")
     (p,) = problem("", overrides=["run.collisions=20", "run.collisions_per_particle=2"]).problems
     assert "not both" in p.message
+
+
+@pytest.mark.parametrize("table,build", [
+    ("1.5", lambda r: r.Constant(1.5)),
+    ('{ model = "constant", eps = -0.5 }', lambda r: r.Constant(-0.5)),
+    ('{ model = "tc", eps = 0.9, tc = -2.0 }', lambda r: r.TC(0.9, -2.0)),
+    ('{ model = "viscoelastic", beta = -1.0 }', lambda r: r.Viscoelastic(-1.0)),
+    ('{ model = "viscoelastic", eps_at = 0.5, speed = 1.0 }',
+     lambda r: r.Viscoelastic.from_restitution(0.5, 1.0)),
+    ('{ model = "viscoelastic", eps_at = 0.9, speed = -1.0 }',
+     lambda r: r.Viscoelastic.from_restitution(0.9, -1.0)),
+])
+def test_restitution_tables_are_checked_by_the_models_themselves(table, build):
+    from edmd import restitution
+    from edmd.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError) as own:
+        build(restitution)
+    (p,) = problem(f"[model]\nrestitution = {table}\n").problems
+    assert p.message == str(own.value)  # the model's range and message, not a copy of them
+
+
+def test_every_bad_restitution_parameter_is_reported():
+    keys = [p.key for p in problem('[model]\nrestitution = { model = "tc", eps = 1.2, '
+                                   'tc = -1.0 }\n').problems]
+    assert keys == ["model.restitution.eps", "model.restitution.tc"]
+
+
+def test_the_models_engine_constants_are_the_engines():
+    import numpy as np
+
+    from edmd import restitution as r
+    from edmd.engine import collide
+
+    assert (r.KIND_CONSTANT, r.KIND_TC, r.KIND_VISCOELASTIC) == (
+        collide.KIND_CONSTANT, collide.KIND_TC, collide.KIND_VISCOELASTIC)
+    assert (r.C1_VISCOELASTIC, r.C2_VISCOELASTIC) == (collide.C1, collide.C2)
+    for model in (r.Constant(0.8), r.TC(0.7, 1e-4), r.Viscoelastic(0.2)):
+        kind, params = model.lower()
+        assert params.shape == (collide.N_PARAMS,) and params.dtype == np.float64
+        assert collide.restitution_of.py_func(kind, params, 1.3, 1.0, 1.0) == model.restitution(
+            1.3, 1.0, 1.0)

@@ -17,31 +17,58 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The compiled collision rule needs its kind codes and coefficients as module-level constants of
+# its own module (engine/collide.py, the lower layer); the models take them from there.
+from .engine.collide import C1, C2, KIND_CONSTANT, KIND_TC, KIND_VISCOELASTIC, N_PARAMS
 from .errors import InvalidParameterError, from_tagged_dict
 
-#: Integer codes shared with the compiled collision rule (``engine/collide.py``).
-KIND_CONSTANT = 0
-KIND_TC = 1
-KIND_VISCOELASTIC = 2
+__all__ = ["KIND_CONSTANT", "KIND_TC", "KIND_VISCOELASTIC", "N_PARAMS", "C1_VISCOELASTIC",
+           "C2_VISCOELASTIC", "RestitutionModel", "Constant", "TC", "Viscoelastic", "as_model",
+           "from_dict"]
 
 #: Viscoelastic series coefficients (Ramírez, Pöschel, Brilliantov & Schwager,
 #: Phys. Rev. E 60, 4465 (1999)): C1 = 1.15344, C2 = (3/5) C1².
-C1_VISCOELASTIC = 1.15344
-C2_VISCOELASTIC = 0.6 * C1_VISCOELASTIC**2
+C1_VISCOELASTIC = C1
+C2_VISCOELASTIC = C2
 
 
-def _check_eps(eps: float) -> float:
+def _bad(parameter: str, message: str) -> InvalidParameterError:
+    """An InvalidParameterError that also names, as ``.parameter``, the constructor argument
+    it is about (the config maps it back to the key of its table)."""
+    err = InvalidParameterError(message)
+    err.parameter = parameter
+    return err
+
+
+def _check_eps(eps: float, parameter: str = "eps") -> float:
     try:
         eps = float(eps)
     except (TypeError, ValueError):
-        raise InvalidParameterError(
-            f"restitution must be a number in [0, 1] or a model object, got {eps!r}"
-        ) from None
+        raise _bad(parameter,
+                   f"restitution must be a number in [0, 1] or a model object, got {eps!r}"
+                   ) from None
     if not (0.0 <= eps <= 1.0):  # also rejects NaN
-        raise InvalidParameterError(
-            f"coefficient of restitution must lie in [0, 1] (1 = elastic), got {eps}"
-        )
+        raise _bad(parameter, "coefficient of restitution eps out of range: must lie in [0, 1] "
+                              f"(0 <= eps <= 1; 1 = elastic), got {eps}")
     return eps
+
+
+def _finite_non_negative(x, parameter: str, what: str) -> float:
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        raise _bad(parameter, f"{what} {parameter} must be a number, got {x!r}") from None
+    if not (f >= 0.0 and math.isfinite(f)):
+        raise _bad(parameter, f"{what} {parameter} out of range: must be finite and >= 0, got {x}")
+    return f
+
+
+def _lowered(eps: float = 1.0, tc: float = 0.0, beta: float = 0.0) -> np.ndarray:
+    """The engine's parameter array (N_PARAMS float64): the slots engine.collide.restitution_of
+    reads — [0] ε, [1] the TC duration t_c, [2] the viscoelastic β."""
+    params = np.zeros(N_PARAMS, np.float64)
+    params[0], params[1], params[2] = eps, tc, beta
+    return params
 
 
 class RestitutionModel:
@@ -82,7 +109,7 @@ class Constant(RestitutionModel):
         return self.eps
 
     def lower(self):
-        return KIND_CONSTANT, np.array([self.eps, 0.0, 0.0])
+        return KIND_CONSTANT, _lowered(eps=self.eps)
 
     @property
     def elastic(self):
@@ -107,10 +134,7 @@ class TC(RestitutionModel):
 
     def __post_init__(self):
         object.__setattr__(self, "eps", _check_eps(self.eps))
-        tc = float(self.tc)
-        if not (tc >= 0.0 and math.isfinite(tc)):
-            raise InvalidParameterError(f"TC contact duration tc must be finite and >= 0, got {self.tc}")
-        object.__setattr__(self, "tc", tc)
+        object.__setattr__(self, "tc", _finite_non_negative(self.tc, "tc", "TC contact duration"))
 
     def restitution(self, impact_speed, since_last_1=math.inf, since_last_2=math.inf):
         if since_last_1 < self.tc or since_last_2 < self.tc:
@@ -118,7 +142,7 @@ class TC(RestitutionModel):
         return self.eps
 
     def lower(self):
-        return KIND_TC, np.array([self.eps, self.tc, 0.0])
+        return KIND_TC, _lowered(eps=self.eps, tc=self.tc)
 
     @property
     def elastic(self):
@@ -146,10 +170,8 @@ class Viscoelastic(RestitutionModel):
     beta: float = 0.0
 
     def __post_init__(self):
-        beta = float(self.beta)
-        if not (beta >= 0.0 and math.isfinite(beta)):
-            raise InvalidParameterError(f"viscoelastic damping beta must be finite and >= 0, got {self.beta}")
-        object.__setattr__(self, "beta", beta)
+        object.__setattr__(self, "beta",
+                           _finite_non_negative(self.beta, "beta", "viscoelastic damping"))
 
     #: the lowest ε the truncated series reaches
     eps_min = 1.0 - C1_VISCOELASTIC**2 / (4.0 * C2_VISCOELASTIC)
@@ -162,12 +184,10 @@ class Viscoelastic(RestitutionModel):
         """
         eps = _check_eps(eps)
         if eps <= cls.eps_min:
-            raise InvalidParameterError(
-                f"the viscoelastic series cannot give eps = {eps}: its minimum is {cls.eps_min:.4f}; "
-                "choose eps above that or use Constant/TC"
-            )
+            raise _bad("eps", f"the viscoelastic series cannot give eps = {eps}: its minimum is "
+                              f"{cls.eps_min:.4f}; choose eps above that or use Constant/TC")
         if not impact_speed > 0:
-            raise InvalidParameterError(f"impact_speed must be > 0, got {impact_speed}")
+            raise _bad("impact_speed", f"impact speed out of range: must be > 0, got {impact_speed}")
         # Smaller root of C2 x^2 - C1 x + (1 - eps) = 0: the branch where eps falls with speed.
         disc = C1_VISCOELASTIC**2 - 4.0 * C2_VISCOELASTIC * (1.0 - eps)
         x = (C1_VISCOELASTIC - math.sqrt(disc)) / (2.0 * C2_VISCOELASTIC)
@@ -179,7 +199,7 @@ class Viscoelastic(RestitutionModel):
         return 1.0 - C1_VISCOELASTIC * x + C2_VISCOELASTIC * x * x
 
     def lower(self):
-        return KIND_VISCOELASTIC, np.array([1.0, 0.0, self.beta])
+        return KIND_VISCOELASTIC, _lowered(beta=self.beta)
 
     @property
     def elastic(self):

@@ -34,12 +34,14 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError,
-                      model_validator)
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag,
+                      ValidationError, model_validator)
 from pydantic_core import PydanticCustomError
 
 from ..engine.layout import INDEX
-from ..errors import EdmdError
+from ..errors import EdmdError, InvalidParameterError
+from ..restitution import TC, Constant, Viscoelastic
+from ..restitution import from_dict as restitution_from_dict
 from ..state import MAX_PACKING, per_particle_to_collisions
 
 __all__ = [
@@ -255,12 +257,32 @@ class SystemConfig(BaseModel):
         return self
 
 
+# The restitution tables give the keys and their types; the ranges and their messages are the
+# models' own: a value is checked by building its edmd.restitution model with it.
+def _checked_by(model, parameter: str) -> AfterValidator:
+    """A validator that accepts a value when ``model(parameter=value)`` can be built."""
+
+    def check(value):
+        try:
+            model(**{parameter: value})
+        except InvalidParameterError as exc:
+            raise _conflict("", str(exc)) from None  # a problem of the value itself
+        return value
+
+    return AfterValidator(check)
+
+
 class ConstantModel(BaseModel):
     """A constant coefficient of restitution."""
 
     model_config = _STRICT
     model: Literal["constant"]
-    eps: float = Field(1.0, ge=0, le=1, description="coefficient of restitution in [0, 1]")
+    eps: Annotated[float, _checked_by(Constant, "eps")] = Field(
+        1.0, description="coefficient of restitution in [0, 1]")
+
+    def to_model(self):
+        """The :class:`edmd.restitution.Constant` of this table."""
+        return restitution_from_dict(self.model_dump())
 
 
 class TCModel(BaseModel):
@@ -268,9 +290,15 @@ class TCModel(BaseModel):
 
     model_config = _STRICT
     model: Literal["tc"]
-    eps: float = Field(ge=0, le=1, description="coefficient of restitution in [0, 1]")
-    tc: float = Field(ge=0, description="contact duration: a collision is elastic when either "
-                                        "partner collided less than tc ago")
+    eps: Annotated[float, _checked_by(TC, "eps")] = Field(
+        description="coefficient of restitution in [0, 1]")
+    tc: Annotated[float, _checked_by(TC, "tc")] = Field(
+        description="contact duration (>= 0): a collision is elastic when either partner "
+                    "collided less than tc ago")
+
+    def to_model(self):
+        """The :class:`edmd.restitution.TC` of this table."""
+        return restitution_from_dict(self.model_dump())
 
 
 class ViscoelasticModel(BaseModel):
@@ -278,15 +306,20 @@ class ViscoelasticModel(BaseModel):
 
     model_config = _STRICT
     model: Literal["viscoelastic"]
-    beta: float | None = Field(None, ge=0, description="damping constant β, (time/length)^(1/5)")
-    eps_at: float | None = Field(None, gt=0, le=1,
-                                 description="instead of beta: ε at normal impact speed `speed`")
-    speed: float | None = Field(None, gt=0, description="the impact speed of eps_at")
+    beta: Annotated[float, _checked_by(Viscoelastic, "beta")] | None = Field(
+        None, description="damping constant β >= 0, (time/length)^(1/5)")
+    eps_at: float | None = Field(None, description="instead of beta: ε at normal impact speed "
+                                                   "`speed`")
+    speed: float | None = Field(None, description="the impact speed (> 0) of eps_at")
+
+    def to_model(self):
+        """The :class:`edmd.restitution.Viscoelastic` of this table."""
+        if self.beta is not None:
+            return restitution_from_dict({"model": self.model, "beta": self.beta})
+        return Viscoelastic.from_restitution(self.eps_at, self.speed)
 
     @model_validator(mode="after")
     def _one_way(self):
-        from ..restitution import Viscoelastic
-
         if self.beta is not None and (self.eps_at is not None or self.speed is not None):
             raise _conflict("beta", "give beta, or eps_at together with speed, not both")
         if self.beta is None:
@@ -294,15 +327,17 @@ class ViscoelasticModel(BaseModel):
                 missing = "eps_at" if self.eps_at is None else "speed"
                 raise _conflict(missing, "the viscoelastic model needs beta, or eps_at "
                                          f"together with speed ({missing} is missing)")
-            if self.eps_at <= Viscoelastic.eps_min:
-                raise _conflict("eps_at", f"eps_at = {self.eps_at} is below the smallest ε the "
-                                          f"viscoelastic series reaches ({Viscoelastic.eps_min:.4f})")
+            try:  # eps_at and speed are checked together: the model solves for beta
+                self.to_model()
+            except InvalidParameterError as exc:
+                key = {"impact_speed": "speed"}.get(getattr(exc, "parameter", ""), "eps_at")
+                raise _conflict(key, str(exc)) from None
         return self
 
 
 Restitution = Annotated[
     Union[
-        Annotated[float, Field(ge=0, le=1), Tag("[scalar]")],
+        Annotated[float, _checked_by(Constant, "eps"), Tag("[scalar]")],
         Annotated[ConstantModel, Tag("[constant]")],
         Annotated[TCModel, Tag("[tc]")],
         Annotated[ViscoelasticModel, Tag("[viscoelastic]")],
@@ -378,18 +413,8 @@ class ModelConfig(BaseModel):
 
     def restitution_model(self):
         """The :mod:`edmd.restitution` model object this table describes."""
-        from .. import restitution as r
-
         x = self.restitution
-        if isinstance(x, float):
-            return r.Constant(x)
-        if isinstance(x, ConstantModel):
-            return r.Constant(x.eps)
-        if isinstance(x, TCModel):
-            return r.TC(x.eps, x.tc)
-        if x.beta is not None:
-            return r.Viscoelastic(x.beta)
-        return r.Viscoelastic.from_restitution(x.eps_at, x.speed)
+        return Constant(x) if isinstance(x, float) else x.to_model()
 
 
 class PlainWall(BaseModel):
@@ -722,8 +747,8 @@ def _message(err: dict, path: tuple, suggest: bool = True) -> tuple[tuple, str]:
         if fields:
             msg += " (valid keys here: " + ", ".join(fields) + ")"
         return key, msg
-    if typ == "conflict":
-        return path + tuple(ctx["key"].split(".")), err["msg"]
+    if typ == "conflict":  # an empty key: the problem is the value at path itself
+        return path + tuple(k for k in ctx["key"].split(".") if k), err["msg"]
     if typ == "missing":
         return key, "required key is missing"
     if typ == "union_tag_invalid" or typ == "union_tag_not_found":
