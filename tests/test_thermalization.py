@@ -349,3 +349,20 @@ def test_thermalization_scaling_takes_its_rate_seeds_from_the_caller():
     assert other.rate[0] != default.rate[0]
     with pytest.raises(InvalidParameterError, match="needs 10"):
         thermalization_scaling([64], 0.2, [1], rate_seeds=[1, 2, 3], **kw)
+
+
+def test_a2_criteria_from_a_thermo_log():
+    from edmd.analysis.thermalization import A2_SE_COEFFICIENT, a2_criteria, thermalization_time
+
+    n, d = 400, 2
+    c = np.linspace(0.0, 20.0, 41)
+    a2n = theory.sonine_a2_finite_n(n, d)
+    a2 = np.where(c < 4.0, 0.5, a2n)  # far from equilibrium, then in it from c = 4
+    crit = a2_criteria(c * 0.7, c, np.ones_like(c), a2, n, d)
+    assert crit.a2_err == A2_SE_COEFFICIENT[d] / math.sqrt(n)
+    assert crit.a2_equilibrium == a2n
+    assert np.all(np.isnan(crit.kurtosis)) and np.all(np.isnan(crit.reduced_chi2))
+    res = thermalization_time(crit, 3.0, hold=5.0)
+    assert res.found and res.collisions_per_particle == 4.0
+    with pytest.raises(InvalidParameterError, match="times"):
+        a2_criteria(c[:-1], c, c, a2, n, d)

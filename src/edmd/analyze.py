@@ -280,7 +280,7 @@ def _model_text(run: Run) -> str:
 
 def _thermalization(run: Run, figs) -> dict:
     from .analysis import theory
-    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, RelaxationCriteria,
+    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, a2_criteria,
                                           thermalization_time)
 
     if not run.elastic:
@@ -301,12 +301,7 @@ def _thermalization(run: Run, figs) -> dict:
     if not far:
         raise _Skip(f"the run starts in equilibrium (velocity_distribution = {vd!r}, a2 of the "
                     f"first row within 3 SE of a2_N)")
-    nan = np.full(a2.size, math.nan)
-    crit = RelaxationCriteria(
-        times=np.asarray(th["time"], float), collisions_per_particle=c, n=n, dim=d,
-        temperature=np.asarray(th["temperature"], float), a2=a2, a2_err=se,
-        a2_equilibrium=a2n, kurtosis=nan, kurtosis_err=math.nan, h=nan, h_equilibrium=nan,
-        delta_h=nan, reduced_chi2=nan, chi2_p_value=nan)
+    crit = a2_criteria(th["time"], c, th["temperature"], a2, n, d)
     res = thermalization_time(crit, 3.0, hold=DEFAULT_HOLD)
     out = {"source": "thermo.csv a2", "initial_velocities": vd, "found": res.found,
            "collisions_per_particle": res.collisions_per_particle, "time": res.time,

@@ -281,10 +281,8 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
     the mean compressibility factor and collision rate. If :mod:`edmd.analyze` exists, the
     scalar numbers of its ``analyze_directory`` are added (names not already used) unless
     ``use_analyze`` is false."""
-    from .analysis import theory
     from .analysis.cooling import haff_fit
-    from .analysis.thermalization import (A2_SE_COEFFICIENT, RelaxationCriteria,
-                                          thermalization_time)
+    from .analysis.thermalization import a2_criteria, thermalization_time
     from .io import config as _cfg
     from .runner import RESOLVED_FILE, THERMO_FILE
 
@@ -308,13 +306,7 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
         out["mean_collision_rate"] = _finite(np.nanmean(th["collision_rate"][1:])) \
             if len(t) > 1 else math.nan
     # thermalization time from the a2 column (same criterion as analysis.thermalization)
-    nan = np.full(len(t), np.nan)
-    crit = RelaxationCriteria(
-        times=t, collisions_per_particle=c, n=n, dim=dim, temperature=T, a2=th["a2"],
-        a2_err=A2_SE_COEFFICIENT[dim] / math.sqrt(n),
-        a2_equilibrium=float(theory.sonine_a2_finite_n(n, dim)), kurtosis=nan,
-        kurtosis_err=math.nan, h=nan, h_equilibrium=nan, delta_h=nan, reduced_chi2=nan,
-        chi2_p_value=nan)
+    crit = a2_criteria(t, c, T, th["a2"], n, dim)
     tt = thermalization_time(crit, band=float(band), hold=None if hold is None else float(hold))
     out.update(thermalized=bool(tt.found), thermalization_collisions=_finite(tt.collisions_per_particle),
                thermalization_time=_finite(tt.time), a2_initial=_finite(th["a2"][0]))

@@ -255,6 +255,31 @@ def relaxation_criteria(velocities_series, times, collisions_per_particle, masse
         delta_h=hs[:, 2], reduced_chi2=red, chi2_p_value=pv, chi2_dof=dof)
 
 
+def a2_criteria(times, collisions_per_particle, temperature, a2, n: int,
+                dim: int) -> RelaxationCriteria:
+    """Relaxation criteria from a2 alone, e.g. the ``a2`` column of a thermo log, for
+    :func:`thermalization_time`.
+
+    ``times``, ``collisions_per_particle`` (c = 2C/N), ``temperature`` and ``a2`` are (S,) series
+    of one run of ``n`` particles in ``dim`` dimensions. a2_err is the per-sample standard
+    error A/√N (:data:`A2_SE_COEFFICIENT`), a2_equilibrium the finite-N mean −2/(d(N−1)+2); the
+    criteria a thermo log has no data for (kurtosis, H, χ²) are NaN.
+    """
+    a2 = np.asarray(a2, dtype=float)
+    s = a2.shape[0] if a2.ndim == 1 else -1
+    if s < 0:
+        raise InvalidParameterError(f"a2 must be a 1-d series, got shape {a2.shape}")
+    nan = np.full(s, math.nan)
+    return RelaxationCriteria(
+        times=_series(times, s, "times"),
+        collisions_per_particle=_series(collisions_per_particle, s, "collisions_per_particle"),
+        n=int(n), dim=int(dim), temperature=_series(temperature, s, "temperature"), a2=a2,
+        a2_err=A2_SE_COEFFICIENT[dim] / math.sqrt(n),
+        a2_equilibrium=float(theory.sonine_a2_finite_n(n, dim)), kurtosis=nan,
+        kurtosis_err=math.nan, h=nan, h_equilibrium=nan, delta_h=nan, reduced_chi2=nan,
+        chi2_p_value=nan)
+
+
 # ---------------------------------------------------------------------------------------------
 # Thermalization time
 # ---------------------------------------------------------------------------------------------
