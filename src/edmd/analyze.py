@@ -161,17 +161,18 @@ def _clean(x):
     return x
 
 
-def _mean_err(x, blocks=10):
+def _series_mean_err(x, blocks=10):
+    """(mean, SE) of the finite values of a time series: block-averaged over ``blocks`` blocks
+    when there are at least 2 per block, else each value taken as independent."""
     from .analysis.eos import block_average
+    from .analysis.result import mean_over_seeds
 
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan
     if x.size < 2 * blocks:
-        return block_average(x, None) if x.size > 1 else (float(x[0]), math.nan)
-    m, e = block_average(x, blocks)
-    return float(m), float(e)
+        m = mean_over_seeds(x)
+        return m.mean, m.standard_error
+    return block_average(x, blocks)
 
 
 SOURCE_KEY = "edmd-source"
@@ -228,7 +229,7 @@ def _thermo(run: Run, figs: _Figs | None) -> dict:
            "kinetic_energy_initial": float(E[0]), "kinetic_energy_final": float(E[-1]),
            "energy_relative_change": float((E[-1] - E[0]) / E[0]) if E[0] else math.nan}
     for name, arr in (("compressibility", Z), ("a2", a2), ("temperature", T)):
-        m, e = _mean_err(arr[half])
+        m, e = _series_mean_err(arr[half])
         out[f"{name}_second_half"], out[f"{name}_second_half_err"] = m, e
     if "dissipated_energy" in th.dtype.names:
         out["dissipated_energy"] = float(th["dissipated_energy"][-1])

@@ -65,6 +65,7 @@ import traceback
 
 import numpy as np
 
+from .analysis.result import mean_over_seeds
 from .errors import EdmdError
 from .io import thermo as _thermo
 from .io.files import atomic_file, atomic_write_text
@@ -831,13 +832,11 @@ _NOT_RESULTS = {"id", "seed", "replica", "status", "attempts", "error", "n", "di
 
 
 def _mean_err(vals):
-    x = np.array([v for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)
-                  and v is not None and math.isfinite(v)], dtype=float)
-    if x.size == 0:
-        return math.nan, math.nan, 0
-    if x.size == 1:
-        return float(x[0]), math.nan, 1
-    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)), int(x.size)
+    """(mean, SE, n) over the runs of a parameter point: the numbers among ``vals`` (a missing
+    or non-numeric entry is no result) through :func:`edmd.analysis.result.mean_over_seeds`."""
+    numbers = [v for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    m = mean_over_seeds(numbers)
+    return m.mean, m.standard_error, m.n
 
 
 def summarize(rows: list[dict], parameter_keys: list) -> list[dict]:

@@ -48,7 +48,7 @@ from scipy import optimize, special
 from ..errors import InvalidParameterError
 from ..state import per_particle_to_collisions
 from . import theory
-from .result import Result
+from .result import Result, mean_over_seeds
 from .velocities import _reduced_velocities, _fit
 
 __all__ = [
@@ -812,13 +812,9 @@ class ThermalizationStudy(Result):
 
 
 def _mean_err(x):
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan
-    if x.size == 1:
-        return float(x[0]), math.nan
-    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size))
+    """(mean, SE) over seeds of the finite values (:func:`edmd.analysis.result.mean_over_seeds`)."""
+    m = mean_over_seeds(x)
+    return m.mean, m.standard_error
 
 
 def run_relaxation(state, *, sample_every: float = 0.25, duration: float = 30.0,

@@ -7,14 +7,7 @@ Positions are in [0, L) per axis; contact distance of i and j is (d_i + d_j) / 2
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def _grid(box, cell_min):
-    dim = box.shape[0]
-    ncell = np.empty(dim, np.int64)
-    for k in range(dim):
-        ncell[k] = max(1, int(np.floor(box[k] / cell_min)))
-    return ncell
+from .cells import grid_shape
 
 
 @njit(cache=True)
@@ -70,7 +63,7 @@ def find_overlap(r, diam, box, rel_tol):
     dmax = 0.0
     for i in range(n):
         dmax = max(dmax, diam[i])
-    ncell = _grid(box, dmax)
+    ncell, _ = grid_shape(box, dmax)  # the engine's cell grid rule
     small = False
     for k in range(dim):
         if ncell[k] < 3:
@@ -123,7 +116,7 @@ def random_sequential_addition(diam, box, seed, max_attempts):
     dmax = 0.0
     for i in range(n):
         dmax = max(dmax, diam[i])
-    ncell = _grid(box, dmax)
+    ncell, _ = grid_shape(box, dmax)  # the engine's cell grid rule
     total = 1
     for k in range(dim):
         total *= ncell[k]

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import os
 import string
-import tempfile
 
 import numpy as np
 
 from ..errors import EdmdError
 from ..state import State
-from .files import _umask_mode
+from .files import _umask_mode, atomic_path
 
 __all__ = ["TrajectoryWriter", "TrajectoryError", "state_to_frame", "frame_to_state",
            "read_frame", "frame_count", "read_log", "truncate_frames"]
@@ -181,7 +180,7 @@ def _mode_of(path: str) -> int:
 
 def truncate_frames(path, keep: int) -> None:
     """Keep only the first ``keep`` frames of the GSD file at ``path`` (rewritten atomically:
-    a new file beside it, then renamed). Used to drop frames written after the checkpoint a
+    a new file beside it, forced to disk, then renamed). Used to drop frames written after the checkpoint a
     run resumes from."""
     hoomd = _gsd()
     path = os.fspath(path)
@@ -189,20 +188,11 @@ def truncate_frames(path, keep: int) -> None:
         n = len(traj)
         if keep >= n:
             return
-        fd, tmp = tempfile.mkstemp(prefix=".edmd-gsd-", suffix=".gsd",
-                                   dir=os.path.dirname(os.path.abspath(path)))
-        os.close(fd)
-        try:
-            double = keep > 0 and traj[0].particles.position.dtype == np.float64
+        double = keep > 0 and traj[0].particles.position.dtype == np.float64
+        with atomic_path(path, suffix=".gsd", permissions=_mode_of(path)) as tmp:
             with hoomd.open(tmp, "w", **({"precision": "double"} if double else {})) as out:
                 for k in range(keep):
                     out.append(traj[k])
-            os.chmod(tmp, _mode_of(path))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
 
 
 class TrajectoryWriter:
