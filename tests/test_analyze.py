@@ -125,3 +125,35 @@ def test_errors(tmp_path, runs):
     r = edmd("report", str(tmp_path), cwd=tmp_path, code=2)
     assert "not a run directory" in r.stderr
     edmd("analyze", cwd=tmp_path, code=2)  # missing argument: usage error
+
+
+@pytest.mark.parametrize("model,elastic", [
+    ({"model": "constant", "eps": 1.0}, True),
+    ({"model": "constant", "eps": 0.9}, False),
+    ({"model": "tc", "eps": 1.0, "tc": 1e-4}, True),   # counted as inelastic before
+    ({"model": "tc", "eps": 0.8, "tc": 1e-4}, False),
+    ({"model": "viscoelastic", "beta": 0.0}, True),
+    ({"model": "viscoelastic", "beta": 0.1}, False),
+])
+def test_a_run_is_elastic_when_its_model_says_so(tmp_path, model, elastic):
+    from edmd import restitution
+    from edmd.analyze import Run
+
+    (tmp_path / "config.resolved.json").write_text(json.dumps(
+        {"system": {"n": 100, "dim": 2}, "derived": {"restitution_model": model}}))
+    run = Run(tmp_path)
+    assert run.elastic is elastic
+    assert run.elastic == restitution.from_dict(model).elastic
+
+
+def test_older_run_files_give_the_model_from_the_config_table(tmp_path):
+    from edmd.analyze import AnalysisError, Run
+
+    table = {"model": "viscoelastic", "beta": None, "eps_at": 0.9, "speed": 1.0}
+    (tmp_path / "config.resolved.json").write_text(json.dumps(
+        {"system": {"n": 100, "dim": 2}, "model": {"restitution": table}}))
+    assert Run(tmp_path).restitution.restitution(1.0) == pytest.approx(0.9, abs=1e-12)
+    (tmp_path / "config.resolved.json").write_text(json.dumps(
+        {"system": {"n": 100, "dim": 2}, "model": {"restitution": {"model": "nope"}}}))
+    with pytest.raises(AnalysisError, match="restitution model"):
+        Run(tmp_path)

@@ -43,6 +43,8 @@ import numpy as np
 from .boundary import Boundaries
 from .errors import EdmdError
 from .io.files import atomic_file
+from .restitution import Viscoelastic
+from .restitution import from_dict as restitution_from_dict
 
 __all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
            "ANALYSIS_FILE", "FIGURES_DIR"]
@@ -59,6 +61,21 @@ class AnalysisError(EdmdError, ValueError):
 
 class _Skip(Exception):
     """An analysis does not apply or lacks data (the message is the recorded reason)."""
+
+
+# ----------------------------------------------------------------------------------- loading
+def _restitution_model(d: dict):
+    """The :mod:`edmd.restitution` model a run directory describes: ``d`` is the model's own
+    ``to_dict()`` (``derived.restitution_model``), or in files without it the config's table
+    (which may give a viscoelastic model by ``eps_at`` and ``speed``)."""
+    d = {k: v for k, v in d.items() if v is not None}
+    try:
+        if d.get("model") == "viscoelastic" and "beta" not in d:
+            return Viscoelastic.from_restitution(d.get("eps_at"), d.get("speed"))
+        return restitution_from_dict(d)
+    except (EdmdError, TypeError) as exc:
+        raise AnalysisError(f"config.resolved.json: cannot read the restitution model {d}: "
+                            f"{exc}") from None
 
 
 # ----------------------------------------------------------------------------------- loading
@@ -94,7 +111,9 @@ class Run:
                      else dict(rest))
         self.model = model
         self.eps = model.get("eps")
-        self.elastic = model.get("model", "constant") == "constant" and self.eps == 1.0
+        #: the edmd.restitution model of the run; "elastic" is the model's own verdict
+        self.restitution = _restitution_model(model)
+        self.elastic = self.restitution.elastic
         # walls and driving (edmd.boundary, edmd.driving): the walled axes and the driving
         self.boundaries = der.get("boundaries") or {}
         bounds = Boundaries.from_dict(self.boundaries)
