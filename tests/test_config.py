@@ -368,3 +368,10 @@ def test_the_models_engine_constants_are_the_engines():
         assert params.shape == (collide.N_PARAMS,) and params.dtype == np.float64
         assert collide.restitution_of.py_func(kind, params, 1.3, 1.0, 1.0) == model.restitution(
             1.3, 1.0, 1.0)
+
+
+@pytest.mark.parametrize("c", ["1e19", "1e308"])
+def test_a_run_longer_than_the_collision_counter_is_refused(c):
+    (p,) = problem(f"[system]\nn = 1000\n[run]\ncollisions_per_particle = {c}\n").problems
+    assert p.key == "run.collisions_per_particle" and p.line == 4
+    assert "pair collisions a run can count" in p.message

@@ -40,16 +40,15 @@ def _bad(parameter: str, message: str) -> InvalidParameterError:
     return err
 
 
-def _check_eps(eps: float, parameter: str = "eps") -> float:
+def _check_eps(eps: float) -> float:
     try:
         eps = float(eps)
     except (TypeError, ValueError):
-        raise _bad(parameter,
-                   f"restitution must be a number in [0, 1] or a model object, got {eps!r}"
-                   ) from None
+        raise _bad("eps", f"restitution must be a number in [0, 1] or a model object, got "
+                          f"{eps!r}") from None
     if not (0.0 <= eps <= 1.0):  # also rejects NaN
-        raise _bad(parameter, "coefficient of restitution eps out of range: must lie in [0, 1] "
-                              f"(0 <= eps <= 1; 1 = elastic), got {eps}")
+        raise _bad("eps", "coefficient of restitution eps out of range: must lie in [0, 1] "
+                          f"(0 <= eps <= 1; 1 = elastic), got {eps}")
     return eps
 
 

@@ -57,8 +57,8 @@ except ImportError:  # pragma: no cover - not a POSIX system
 
 from .errors import EdmdError, InvalidStateError, SimulationError
 from .io import config as _cfg
-from .io.config import Config, ConfigError, ConfigProblem
 from .io import thermo as _thermo
+from .io.config import Config, ConfigError, ConfigProblem
 from .io.files import atomic_write_text
 from .observe import Observer
 from .state import per_particle_to_collisions

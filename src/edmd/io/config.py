@@ -632,7 +632,8 @@ class Config(BaseModel):
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")
         c = self.run.collisions_per_particle
-        if c is not None and per_particle_to_collisions(c, self.system.n) > MAX_COLLISIONS:
+        # a bound on the size (c N / 2 may overflow to inf), not the conversion itself
+        if c is not None and c * self.system.n / 2 > MAX_COLLISIONS:
             raise _conflict("run.collisions_per_particle",
                             f"collisions_per_particle = {c:g} with n = {self.system.n} is more "
                             f"than the {MAX_COLLISIONS} pair collisions a run can count")
