@@ -43,6 +43,8 @@ import numpy as np
 from .boundary import Boundaries
 from .errors import EdmdError
 from .io.files import atomic_file
+from .restitution import Viscoelastic
+from .restitution import from_dict as restitution_from_dict
 
 __all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
            "ANALYSIS_FILE", "FIGURES_DIR"]
@@ -59,6 +61,21 @@ class AnalysisError(EdmdError, ValueError):
 
 class _Skip(Exception):
     """An analysis does not apply or lacks data (the message is the recorded reason)."""
+
+
+# ----------------------------------------------------------------------------------- loading
+def _restitution_model(d: dict):
+    """The :mod:`edmd.restitution` model a run directory describes: ``d`` is the model's own
+    ``to_dict()`` (``derived.restitution_model``), or in files without it the config's table
+    (which may give a viscoelastic model by ``eps_at`` and ``speed``)."""
+    d = {k: v for k, v in d.items() if v is not None}
+    try:
+        if d.get("model") == "viscoelastic" and "beta" not in d:
+            return Viscoelastic.from_restitution(d.get("eps_at"), d.get("speed"))
+        return restitution_from_dict(d)
+    except (EdmdError, TypeError) as exc:
+        raise AnalysisError(f"config.resolved.json: cannot read the restitution model {d}: "
+                            f"{exc}") from None
 
 
 # ----------------------------------------------------------------------------------- loading
@@ -94,7 +111,9 @@ class Run:
                      else dict(rest))
         self.model = model
         self.eps = model.get("eps")
-        self.elastic = model.get("model", "constant") == "constant" and self.eps == 1.0
+        #: the edmd.restitution model of the run; "elastic" is the model's own verdict
+        self.restitution = _restitution_model(model)
+        self.elastic = self.restitution.elastic
         # walls and driving (edmd.boundary, edmd.driving): the walled axes and the driving
         self.boundaries = der.get("boundaries") or {}
         bounds = Boundaries.from_dict(self.boundaries)
@@ -161,17 +180,18 @@ def _clean(x):
     return x
 
 
-def _mean_err(x, blocks=10):
+def _series_mean_err(x, blocks=10):
+    """(mean, SE) of the finite values of a time series: block-averaged over ``blocks`` blocks
+    when there are at least 2 per block, else each value taken as independent."""
     from .analysis.eos import block_average
+    from .analysis.result import mean_over_seeds
 
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan
     if x.size < 2 * blocks:
-        return block_average(x, None) if x.size > 1 else (float(x[0]), math.nan)
-    m, e = block_average(x, blocks)
-    return float(m), float(e)
+        m = mean_over_seeds(x)
+        return m.mean, m.standard_error
+    return block_average(x, blocks)
 
 
 SOURCE_KEY = "edmd-source"
@@ -228,7 +248,7 @@ def _thermo(run: Run, figs: _Figs | None) -> dict:
            "kinetic_energy_initial": float(E[0]), "kinetic_energy_final": float(E[-1]),
            "energy_relative_change": float((E[-1] - E[0]) / E[0]) if E[0] else math.nan}
     for name, arr in (("compressibility", Z), ("a2", a2), ("temperature", T)):
-        m, e = _mean_err(arr[half])
+        m, e = _series_mean_err(arr[half])
         out[f"{name}_second_half"], out[f"{name}_second_half_err"] = m, e
     if "dissipated_energy" in th.dtype.names:
         out["dissipated_energy"] = float(th["dissipated_energy"][-1])
@@ -280,7 +300,7 @@ def _model_text(run: Run) -> str:
 
 def _thermalization(run: Run, figs) -> dict:
     from .analysis import theory
-    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, RelaxationCriteria,
+    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, a2_criteria,
                                           thermalization_time)
 
     if not run.elastic:
@@ -301,12 +321,7 @@ def _thermalization(run: Run, figs) -> dict:
     if not far:
         raise _Skip(f"the run starts in equilibrium (velocity_distribution = {vd!r}, a2 of the "
                     f"first row within 3 SE of a2_N)")
-    nan = np.full(a2.size, math.nan)
-    crit = RelaxationCriteria(
-        times=np.asarray(th["time"], float), collisions_per_particle=c, n=n, dim=d,
-        temperature=np.asarray(th["temperature"], float), a2=a2, a2_err=se,
-        a2_equilibrium=a2n, kurtosis=nan, kurtosis_err=math.nan, h=nan, h_equilibrium=nan,
-        delta_h=nan, reduced_chi2=nan, chi2_p_value=nan)
+    crit = a2_criteria(th["time"], c, th["temperature"], a2, n, d)
     res = thermalization_time(crit, 3.0, hold=DEFAULT_HOLD)
     out = {"source": "thermo.csv a2", "initial_velocities": vd, "found": res.found,
            "collisions_per_particle": res.collisions_per_particle, "time": res.time,

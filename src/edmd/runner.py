@@ -20,8 +20,9 @@ outgrown, and a run started with ``overwrite`` (``--force``) removes them all.
 :func:`run_directory` starts a run, :func:`resume_directory` continues one — after an
 interruption or to a new length — bit-identically: a run interrupted and resumed ends in the same
 state, with the same thermo rows, as one run straight through. Recording instants are whole
-pair-collision counts (intervals given in collisions per particle are rounded to whole
-collisions), so they never depend on where a run was cut.
+pair-collision counts (intervals given in collisions per particle are rounded up to whole
+collisions by :func:`edmd.state.per_particle_to_collisions`), so they never depend on where a run
+was cut.
 
 Ctrl-C / SIGTERM during a run finish the current chunk (a fraction of a second), write the logs
 and a checkpoint, and return a :class:`RunResult` with ``status="interrupted"``; a second
@@ -56,9 +57,11 @@ except ImportError:  # pragma: no cover - not a POSIX system
 
 from .errors import EdmdError, InvalidStateError, SimulationError
 from .io import config as _cfg
+from .io import thermo as _thermo
 from .io.config import Config, ConfigError, ConfigProblem
 from .io.files import atomic_write_text
 from .observe import Observer
+from .state import per_particle_to_collisions
 
 __all__ = ["run_directory", "resume_directory", "build_state", "RunResult", "RunUsageError",
            "run_source", "remove_derived",
@@ -167,9 +170,9 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
                                          source)], source) from None
 
 
-def interval_collisions(c: float, n: int) -> int:
-    """Whole pair collisions for an interval of c collisions per particle (at least 1)."""
-    return max(1, int(round(c * n / 2.0)))
+#: Pair collisions for c collisions per particle: the one conversion of edmd.state (kept under
+#: this name for callers that import it from here).
+interval_collisions = per_particle_to_collisions
 
 
 def _check_record(config: Config, state, text: str | None = None,
@@ -430,13 +433,6 @@ def _check_csv(path: str, rows: int, fix: str, last: tuple[float, int] | None = 
                 f"{last[1]} collisions, t = {last[0]!r}: the file was edited or replaced; {fix}")
 
 
-def _fmt(x) -> str:
-    """CSV cell text exactly as ThermoLog.to_csv writes it (floats by repr: exact)."""
-    if isinstance(x, (float, np.floating)):
-        return repr(float(x))
-    return str(int(x)) if isinstance(x, (int, np.integer)) else str(x)
-
-
 def _truncate_csv(path: str, rows: int) -> None:
     """Keep the header and the first ``rows`` data rows of a CSV file (atomically)."""
     if not os.path.exists(path):
@@ -465,7 +461,7 @@ class _Recorders:
         self.out_dir = out_dir
         rec = config.record
         saved = saved or {}
-        self.k_thermo = interval_collisions(rec.thermo_every, n)
+        self.k_thermo = per_particle_to_collisions(rec.thermo_every, n)
         th = saved.get("thermo", {})
         self.thermo = ThermoLog(Every(collisions=self.k_thermo, start=int(th.get("next", 0))))
         if th.get("prev") is not None:
@@ -481,7 +477,7 @@ class _Recorders:
         self.last_frame_step = self.writer.last_step()
         self.snapshots = None
         if rec.snapshot_every > 0:
-            self.k_snap = interval_collisions(rec.snapshot_every, n)
+            self.k_snap = per_particle_to_collisions(rec.snapshot_every, n)
             self.snapshots = _Snapshots(Every(collisions=self.k_snap, start=int(sn.get("next", 0))),
                                         self)
 
@@ -491,7 +487,7 @@ class _Recorders:
         self.subbox_rows = int(sb.get("rows", 0))
         self.subbox_written = 0
         if rec.subbox_sides:
-            self.k_sub = interval_collisions(rec.subbox_every, n)
+            self.k_sub = per_particle_to_collisions(rec.subbox_every, n)
             self.subbox = SubBoxCounter(Every(collisions=self.k_sub, start=int(sb.get("next", 0))),
                                         rec.subbox_sides)
 
@@ -514,15 +510,11 @@ class _Recorders:
         with ``sync`` also force them to disk (before a checkpoint)."""
         n_new = len(self.thermo) - self.thermo_written
         if n_new > 0:
-            rec = self.thermo.to_records()
-            new = rec[self.thermo_written:]
-            fresh = not os.path.exists(self.thermo_path) or self.thermo_rows == 0
-            with open(self.thermo_path, "w" if fresh else "a", newline="") as f:
-                w = csv.writer(f)
-                if fresh:
-                    w.writerow(self.thermo.columns)
-                for row in new:
-                    w.writerow([_fmt(x) for x in row.tolist()])
+            new = [row.tolist() for row in self.thermo.to_records()[self.thermo_written:]]
+            if not os.path.exists(self.thermo_path) or self.thermo_rows == 0:
+                _thermo.write(self.thermo_path, self.thermo.columns, new)
+            else:
+                _thermo.append(self.thermo_path, new)
             self.thermo_written += n_new
             self.thermo_rows += n_new
         if self.subbox is not None:
@@ -537,7 +529,7 @@ class _Recorders:
                         w.writerow(["time", "collisions"]
                                    + [f"n_{s:g}" for s in self.subbox.sides])
                     for k in range(self.subbox_written, counts.shape[0]):
-                        w.writerow([_fmt(float(times[k])), str(int(colls[k]))]
+                        w.writerow([_thermo.format_cell(float(times[k])), str(int(colls[k]))]
                                    + [str(int(x)) for x in counts[k]])
                 self.subbox_written += n_new
                 self.subbox_rows += n_new
@@ -875,12 +867,12 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "driving": (None if cfg.model.driving is None
                         else cfg.model.driving_model().to_dict()),
             "target_collisions": target_c, "target_time": target_t,
-            "thermo_every_collisions": interval_collisions(cfg.record.thermo_every, n),
-            "snapshot_every_collisions": (interval_collisions(cfg.record.snapshot_every, n)
+            "thermo_every_collisions": per_particle_to_collisions(cfg.record.thermo_every, n),
+            "snapshot_every_collisions": (per_particle_to_collisions(cfg.record.snapshot_every, n)
                                           if cfg.record.snapshot_every > 0 else None),
-            "subbox_every_collisions": (interval_collisions(cfg.record.subbox_every, n)
+            "subbox_every_collisions": (per_particle_to_collisions(cfg.record.subbox_every, n)
                                         if cfg.record.subbox_sides else None),
-            "rescale_every_collisions": (interval_collisions(cfg.run.rescale_every, n)
+            "rescale_every_collisions": (per_particle_to_collisions(cfg.run.rescale_every, n)
                                          if cfg.run.rescale_every > 0 else None),
         }
         resolved["resumes"] = []
@@ -948,7 +940,7 @@ def resume_directory(out_dir, *, collisions_per_particle: float | None = None,
             # a new length replaces the old one entirely
             target_c = collisions
             if collisions_per_particle is not None:
-                target_c = interval_collisions(collisions_per_particle, n)
+                target_c = per_particle_to_collisions(collisions_per_particle, n)
             target_t = None if time is None else float(time)
         if target_reached(sim, target_c, target_t):
             raise RunUsageError(

@@ -65,7 +65,9 @@ import traceback
 
 import numpy as np
 
+from .analysis.result import mean_over_seeds
 from .errors import EdmdError
+from .io import thermo as _thermo
 from .io.files import atomic_file, atomic_write_text
 
 __all__ = ["run_sweep", "sweep_report", "load_sweep", "SweepResult", "SweepError", "Sweep",
@@ -266,15 +268,6 @@ def load_sweep(sweep) -> Sweep:
 
 
 # --------------------------------------------------------------------------------- one run
-def _read_thermo(path: str) -> dict:
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2:
-        return {}
-    head, data = rows[0], np.array(rows[1:], dtype=float)
-    return {h: data[:, i] for i, h in enumerate(head)}
-
-
 def _finite(x) -> float:
     x = float(x)
     return x if math.isfinite(x) else math.nan
@@ -289,10 +282,8 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
     the mean compressibility factor and collision rate. If :mod:`edmd.analyze` exists, the
     scalar numbers of its ``analyze_directory`` are added (names not already used) unless
     ``use_analyze`` is false."""
-    from .analysis import theory
     from .analysis.cooling import haff_fit
-    from .analysis.thermalization import (A2_SE_COEFFICIENT, RelaxationCriteria,
-                                          thermalization_time)
+    from .analysis.thermalization import a2_criteria, thermalization_time
     from .io import config as _cfg
     from .runner import RESOLVED_FILE, THERMO_FILE
 
@@ -300,7 +291,7 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
         resolved = json.load(f)
     cfg = _cfg.config_from_resolved(resolved)
     n, dim = cfg.system.n, cfg.system.dim
-    th = _read_thermo(os.path.join(run_dir, THERMO_FILE))
+    th = _thermo.read_columns(os.path.join(run_dir, THERMO_FILE))
     model = cfg.model.restitution_model()
     eps = getattr(model, "eps", None)
     out = {"n": n, "dim": dim,
@@ -316,13 +307,7 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
         out["mean_collision_rate"] = _finite(np.nanmean(th["collision_rate"][1:])) \
             if len(t) > 1 else math.nan
     # thermalization time from the a2 column (same criterion as analysis.thermalization)
-    nan = np.full(len(t), np.nan)
-    crit = RelaxationCriteria(
-        times=t, collisions_per_particle=c, n=n, dim=dim, temperature=T, a2=th["a2"],
-        a2_err=A2_SE_COEFFICIENT[dim] / math.sqrt(n),
-        a2_equilibrium=float(theory.sonine_a2_finite_n(n, dim)), kurtosis=nan,
-        kurtosis_err=math.nan, h=nan, h_equilibrium=nan, delta_h=nan, reduced_chi2=nan,
-        chi2_p_value=nan)
+    crit = a2_criteria(t, c, T, th["a2"], n, dim)
     tt = thermalization_time(crit, band=float(band), hold=None if hold is None else float(hold))
     out.update(thermalized=bool(tt.found), thermalization_collisions=_finite(tt.collisions_per_particle),
                thermalization_time=_finite(tt.time), a2_initial=_finite(th["a2"][0]))
@@ -847,13 +832,11 @@ _NOT_RESULTS = {"id", "seed", "replica", "status", "attempts", "error", "n", "di
 
 
 def _mean_err(vals):
-    x = np.array([v for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)
-                  and v is not None and math.isfinite(v)], dtype=float)
-    if x.size == 0:
-        return math.nan, math.nan, 0
-    if x.size == 1:
-        return float(x[0]), math.nan, 1
-    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)), int(x.size)
+    """(mean, SE, n) over the runs of a parameter point: the numbers among ``vals`` (a missing
+    or non-numeric entry is no result) through :func:`edmd.analysis.result.mean_over_seeds`."""
+    numbers = [v for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    m = mean_over_seeds(numbers)
+    return m.mean, m.standard_error, m.n
 
 
 def summarize(rows: list[dict], parameter_keys: list) -> list[dict]:

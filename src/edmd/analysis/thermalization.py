@@ -46,8 +46,9 @@ import numpy as np
 from scipy import optimize, special
 
 from ..errors import InvalidParameterError
+from ..state import per_particle_to_collisions
 from . import theory
-from .result import Result
+from .result import Result, mean_over_seeds
 from .velocities import _reduced_velocities, _fit
 
 __all__ = [
@@ -252,6 +253,31 @@ def relaxation_criteria(velocities_series, times, collisions_per_particle, masse
         a2_equilibrium=float(theory.sonine_a2_finite_n(n, d)), kurtosis=kurt,
         kurtosis_err=math.sqrt(24.0 / (n * d)), h=hs[:, 0], h_equilibrium=hs[:, 1],
         delta_h=hs[:, 2], reduced_chi2=red, chi2_p_value=pv, chi2_dof=dof)
+
+
+def a2_criteria(times, collisions_per_particle, temperature, a2, n: int,
+                dim: int) -> RelaxationCriteria:
+    """Relaxation criteria from a2 alone, e.g. the ``a2`` column of a thermo log, for
+    :func:`thermalization_time`.
+
+    ``times``, ``collisions_per_particle`` (c = 2C/N), ``temperature`` and ``a2`` are (S,) series
+    of one run of ``n`` particles in ``dim`` dimensions. a2_err is the per-sample standard
+    error A/√N (:data:`A2_SE_COEFFICIENT`), a2_equilibrium the finite-N mean −2/(d(N−1)+2); the
+    criteria a thermo log has no data for (kurtosis, H, χ²) are NaN.
+    """
+    a2 = np.asarray(a2, dtype=float)
+    s = a2.shape[0] if a2.ndim == 1 else -1
+    if s < 0:
+        raise InvalidParameterError(f"a2 must be a 1-d series, got shape {a2.shape}")
+    nan = np.full(s, math.nan)
+    return RelaxationCriteria(
+        times=_series(times, s, "times"),
+        collisions_per_particle=_series(collisions_per_particle, s, "collisions_per_particle"),
+        n=int(n), dim=int(dim), temperature=_series(temperature, s, "temperature"), a2=a2,
+        a2_err=A2_SE_COEFFICIENT[dim] / math.sqrt(n),
+        a2_equilibrium=float(theory.sonine_a2_finite_n(n, dim)), kurtosis=nan,
+        kurtosis_err=math.nan, h=nan, h_equilibrium=nan, delta_h=nan, reduced_chi2=nan,
+        chi2_p_value=nan)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -786,13 +812,9 @@ class ThermalizationStudy(Result):
 
 
 def _mean_err(x):
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan
-    if x.size == 1:
-        return float(x[0]), math.nan
-    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size))
+    """(mean, SE) over seeds of the finite values (:func:`edmd.analysis.result.mean_over_seeds`)."""
+    m = mean_over_seeds(x)
+    return m.mean, m.standard_error
 
 
 def run_relaxation(state, *, sample_every: float = 0.25, duration: float = 30.0,
@@ -805,8 +827,8 @@ def run_relaxation(state, *, sample_every: float = 0.25, duration: float = 30.0,
 
     sim = Simulation(state, restitution=restitution)
     n = state.n
-    step = max(1, int(round(sample_every * n / 2.0)))
-    total = int(math.ceil(duration * n / 2.0))
+    step = per_particle_to_collisions(sample_every, n)
+    total = per_particle_to_collisions(duration, n)
     vs, ts, cs = [sim.velocities], [sim.time], [sim.collisions_per_particle]
     while sim.collisions < total:
         sim.run(collisions=min(step, total - sim.collisions))
