@@ -6,8 +6,10 @@ Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
 from . import boundary, restitution
 from .boundary import Boundaries, SawtoothWall, ThermalWall, Wall
 from .driving import Andersen, WhiteNoise
-from .errors import (CheckpointError, EdmdError, InelasticCollapseError, InvalidParameterError,
-                     InvalidStateError, SimulationError)
+from .errors import (AnalysisError, CheckpointError, ConfigError, EdmdError,
+                     InelasticCollapseError, InvalidParameterError, InvalidStateError, MovieError,
+                     OutputError, RunUsageError, SimulationError, SweepError, TrajectoryError,
+                     ViewError)
 from .restitution import TC, Constant, Viscoelastic
 from .state import State
 
@@ -18,7 +20,8 @@ __all__ = [
     "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "WhiteNoise",
     "Andersen",
     "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
-    "SimulationError", "InelasticCollapseError", "__version__",
+    "SimulationError", "InelasticCollapseError", "ConfigError", "RunUsageError", "OutputError",
+    "AnalysisError", "MovieError", "SweepError", "TrajectoryError", "ViewError", "__version__",
 ]
 
 

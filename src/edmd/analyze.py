@@ -41,7 +41,7 @@ import time as _time
 import numpy as np
 
 from .boundary import Boundaries
-from .errors import EdmdError
+from .errors import AnalysisError, EdmdError
 from .io.files import atomic_file
 
 __all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
@@ -51,10 +51,6 @@ _log = logging.getLogger("edmd.analyze")
 
 ANALYSIS_FILE = "analysis.json"
 FIGURES_DIR = "figures"
-
-
-class AnalysisError(EdmdError, ValueError):
-    """The directory is not a run directory (missing or unreadable files)."""
 
 
 class _Skip(Exception):

@@ -22,9 +22,10 @@ import sys
 
 import click
 
-from .errors import EdmdError
+from .errors import (EXIT_FAILURE, EXIT_USAGE, AnalysisError, EdmdError, InelasticCollapseError,
+                     MovieError, OutputError)
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_OK = 0
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
 
 _log = logging.getLogger("edmd")
@@ -150,8 +151,6 @@ def _finish(result, quiet: bool) -> None:
 
 # ------------------------------------------------------------------- analyze, plot, movie, report
 def _run_dir(directory: str) -> str:
-    from .analyze import AnalysisError
-
     if not os.path.isdir(directory):
         raise AnalysisError(f"{directory!r} is not a directory")
     if not os.path.exists(os.path.join(directory, "config.resolved.json")):
@@ -166,8 +165,6 @@ def _writable(directory: str, what: str, fix: str) -> None:
     ffmpeg's own output). Writability is proven by creating a file: ``os.access`` answers yes
     to root on an immutable directory or a read-only mount."""
     import tempfile
-
-    from .runner import OutputError
 
     directory = directory or "."
     if not os.path.isdir(directory):
@@ -267,7 +264,7 @@ def movie_cmd(directory, color, fps, max_frames, out, no_gif, no_mp4, quiet):
     needs the imageio-ffmpeg package: pip install 'edmd[movie]'; without it only the GIF is
     written) and a GIF, which every browser plays (the report embeds it). 3D runs show the
     cross-section with the mid-plane z = Lz/2."""
-    from .movie import MovieError, make_movie
+    from .movie import make_movie
 
     _setup_logging(quiet)
     if no_gif and no_mp4:
@@ -339,7 +336,6 @@ def demo_cmd(out, quick, quiet):
     fraction) and the freely cooling gas (Haff's law, a2, clustering), with every number in
     summary.json and everything in one self-contained report.html."""
     from .demo import run_demo
-    from .runner import OutputError
 
     try:
         os.makedirs(out, exist_ok=True)
@@ -494,13 +490,8 @@ cli.add_command(sweep_report_cmd)
 
 # ------------------------------------------------------------------------------- entry point
 def main(argv=None) -> int:
-    """The ``edmd`` console script: runs the click app and maps errors to exit codes."""
-    from .analyze import AnalysisError
-    from .errors import CheckpointError
-    from .io.config import ConfigError
-    from .movie import MovieError
-    from .runner import RunUsageError
-
+    """The ``edmd`` console script: runs the click app and maps errors to exit codes (an
+    edmd error exits with its class's ``exit_code``, see :mod:`edmd.errors`)."""
     debug = bool(os.environ.get("EDMD_DEBUG"))
     try:
         rv = cli.main(args=argv, prog_name="edmd", standalone_mode=False)
@@ -513,12 +504,6 @@ def main(argv=None) -> int:
     except click.exceptions.Abort:
         click.echo("edmd: aborted", err=True)
         return 130
-    except (ConfigError, RunUsageError, AnalysisError, MovieError, CheckpointError) as e:
-        # a corrupt or foreign checkpoint is bad input, like a bad config: exit 2
-        if debug:
-            raise
-        click.echo(f"edmd: error: {e}", err=True)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         if debug:
             raise
@@ -542,14 +527,12 @@ def main(argv=None) -> int:
     except EdmdError as e:
         if debug:
             raise
-        from .errors import InelasticCollapseError
-
         msg = f"edmd: error: {e}"
         if isinstance(e, InelasticCollapseError):
             msg += ('\nIn a config file:  [model] restitution = { model = "tc", eps = 0.8, '
                     'tc = 1e-4 }  or  { model = "viscoelastic", eps_at = 0.8, speed = 1.0 }')
         click.echo(msg, err=True)
-        return EXIT_FAILURE
+        return e.exit_code
     except Exception:
         import traceback
 

@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from .errors import EdmdError
+from .errors import MovieError
 
 __all__ = ["MovieError", "make_movie", "movie_source", "draw_snapshot", "render_frames",
            "have_mp4"]
@@ -37,10 +37,6 @@ COLORS = ("speed", "density")
 #: Above this many disks a snapshot is drawn with ``scatter`` (marker size from the diameters)
 #: instead of one ellipse per disk.
 SCATTER_ABOVE = 40_000
-
-
-class MovieError(EdmdError, ValueError):
-    """A movie cannot be made (no trajectory, bad option)."""
 
 
 def have_mp4() -> bool:

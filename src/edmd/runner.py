@@ -54,7 +54,7 @@ try:
 except ImportError:  # pragma: no cover - not a POSIX system
     fcntl = None
 
-from .errors import EdmdError, InvalidStateError, SimulationError
+from .errors import InvalidStateError, OutputError, RunUsageError, SimulationError
 from .io import config as _cfg
 from .io.config import Config, ConfigError, ConfigProblem
 from .io.files import atomic_write_text
@@ -85,15 +85,6 @@ FIGURES_DIR = "figures"
 CHUNK_SECONDS = 0.25
 _MIN_CHUNK = 1000
 _MAX_CHUNK = 1 << 20
-
-
-class RunUsageError(EdmdError, ValueError):
-    """A run cannot start as asked: the directory already holds a run, holds none to resume,
-    the run is already as long as asked, ... (``edmd`` exits with code 2)."""
-
-
-class OutputError(RunUsageError):
-    """The output directory is not writable or its disk is too full (checked before a run)."""
 
 
 @dataclass

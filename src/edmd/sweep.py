@@ -65,7 +65,7 @@ import traceback
 
 import numpy as np
 
-from .errors import EdmdError
+from .errors import SweepError
 from .io.files import atomic_file, atomic_write_text
 
 __all__ = ["run_sweep", "sweep_report", "load_sweep", "SweepResult", "SweepError", "Sweep",
@@ -78,10 +78,6 @@ RESULTS = "results"
 SUMMARY = "summary"
 SIGNIFICANT_DIGITS = 12
 _SWEEP_KEYS = {"base", "seed", "seeds", "seed_key", "grid", "points", "analysis", "name"}
-
-
-class SweepError(EdmdError, ValueError):
-    """A sweep file is invalid, or the output directory holds a different sweep."""
 
 
 # --------------------------------------------------------------------------------- state points

@@ -13,13 +13,21 @@ import os
 
 import click
 
+from .errors import EdmdError, SweepError
+
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
-class _UsageError(click.ClickException):
-    exit_code = 2
+class _ShownError(click.ClickException):
+    """An edmd error as a click error, so that these commands exit with the error's
+    ``exit_code`` and print ``edmd: error: ...`` in any click group, not only under
+    ``edmd.cli.main`` (which prints and exits the same way)."""
+
+    def __init__(self, exc: EdmdError):
+        super().__init__(str(exc))
+        self.exit_code = exc.exit_code
 
     def show(self, file=None):
         click.echo(f"edmd: error: {self.format_message()}", err=True)
@@ -74,14 +82,14 @@ def sweep_cmd(sweep_file, out, workers, scheduler, retries, report, quiet):
     the seeds of every parameter point. Workers use NUMBA_NUM_THREADS=1 and the Numba cache
     compiled once beforehand. Safe to interrupt and re-run: Ctrl-C or SIGTERM stops the
     running runs after their current chunk, with their checkpoints written."""
-    from .sweep import SweepError, run_sweep, sweep_report
+    from .sweep import run_sweep, sweep_report
 
     out = out or _default_out(sweep_file)
     try:
         res = run_sweep(sweep_file, out, workers=workers, scheduler=scheduler, retries=retries,
                         progress=not quiet)
     except SweepError as e:
-        raise _UsageError(str(e)) from None
+        raise _ShownError(e) from None
     if res.interrupted:
         # the sweep has said where it stopped and how to continue; no report of half a sweep
         return EXIT_SIGNAL.get(res.interrupted, 1)
@@ -103,12 +111,12 @@ def sweep_report_cmd(directory):
     varies: the thermalization time (collisions per particle and time) against packing
     fraction, Haff's t0 against ε, with error bars (standard errors over seeds); write
     DIRECTORY/report.html (self-contained)."""
-    from .sweep import SweepError, sweep_report
+    from .sweep import sweep_report
 
     try:
         rep = sweep_report(directory)
     except SweepError as e:
-        raise _UsageError(str(e)) from None
+        raise _ShownError(e) from None
     for f in rep["figures"]:
         click.echo(f"figure: {f}")
     click.echo(f"report: {rep['report']}")

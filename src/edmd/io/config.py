@@ -30,7 +30,6 @@ import re
 import sys
 import textwrap
 import tomllib
-from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
@@ -39,7 +38,8 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, Validati
 from pydantic_core import PydanticCustomError
 
 from ..engine.layout import INDEX
-from ..errors import EdmdError
+from ..errors import MAX_REPORTED_PROBLEMS, ConfigError, ConfigProblem
+from ..errors import shorten as _shorten
 from ..state import MAX_PACKING
 
 __all__ = [
@@ -59,67 +59,12 @@ DEFAULT_COLLISIONS_PER_PARTICLE = 100.0
 # huge or hostile file from taking minutes or gigabytes before it is refused.
 #: larger config files are refused before they are parsed
 MAX_CONFIG_BYTES = 1 << 20
-#: an error message lists this many problems, then says how many more there are
-MAX_REPORTED_PROBLEMS = 20
 #: the engine stores particle indices as 32-bit integers
 MAX_PARTICLES = int(np.iinfo(INDEX).max)
 #: NumPy's SeedSequence uses 128 bits of a seed
 MAX_SEED = 2**128 - 1
 #: collision counters are 64-bit integers
 MAX_COLLISIONS = 2**63 - 1
-#: names and values longer than this are shortened in messages
-_SHOW_CHARS = 60
-
-
-# ---------------------------------------------------------------------------------------- errors
-@dataclass(frozen=True)
-class ConfigProblem:
-    """One thing wrong with a config: the dotted ``key``, its ``line`` in the file (or None),
-    where the value came from (``origin``: the file name or ``--set key=value``) and a message."""
-
-    key: str
-    message: str
-    line: int | None = None
-    origin: str | None = None
-
-    def __str__(self) -> str:
-        where = self.origin or ""
-        if self.line is not None:
-            where = f"{where}, line {self.line}" if where else f"line {self.line}"
-        head = f"{where}: " if where else ""
-        key = f"{_shorten(self.key)}: " if self.key else ""
-        return f"{head}{key}{self.message}"
-
-
-def _shorten(text: str, limit: int = _SHOW_CHARS) -> str:
-    """``text`` cut to ``limit`` characters: a message quotes what it is about, not all of it."""
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-class ConfigError(EdmdError, ValueError):
-    """A run config is not valid TOML, or a key is unknown, of the wrong type, out of range or
-    inconsistent with another key. ``problems`` lists each one (key, line, message)."""
-
-    def __init__(self, problems: list[ConfigProblem] | str, source: str | None = None,
-                 hint: str | None = None):
-        if isinstance(problems, str):
-            problems = [ConfigProblem("", problems, origin=source)]
-        self.problems = list(problems)
-        self.source = source
-        if len(self.problems) == 1:
-            text = f"invalid config: {self.problems[0]}"
-        else:
-            shown = self.problems[:MAX_REPORTED_PROBLEMS]
-            text = f"invalid config ({len(self.problems)} problems):\n" + "\n".join(
-                f"  - {p}" for p in shown)
-            if len(self.problems) > len(shown):
-                text += (f"\n  ... and {len(self.problems) - len(shown)} more (fix these "
-                         "first; every problem is in ConfigError.problems)")
-        self.hint = hint
-        if hint:
-            text += ("; " if len(self.problems) == 1 else "\n") + hint
-        super().__init__(text)
-
 
 # ---------------------------------------------------------------------------------------- models
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=False)

@@ -26,16 +26,12 @@ import tempfile
 
 import numpy as np
 
-from ..errors import EdmdError
+from ..errors import TrajectoryError
 from ..state import State
 from .files import _umask_mode
 
 __all__ = ["TrajectoryWriter", "TrajectoryError", "state_to_frame", "frame_to_state",
            "read_frame", "frame_count", "read_log", "truncate_frames"]
-
-
-class TrajectoryError(EdmdError, ValueError):
-    """A file is not a readable GSD trajectory, or has no such frame."""
 
 
 def _gsd():

@@ -21,11 +21,11 @@ import logging
 import os
 from dataclasses import dataclass
 
+from ..errors import ViewError
 from ..runner import (
     CHECKPOINT_FILE,
     RESOLVED_FILE,
     RunResult,
-    RunUsageError,
     lock_run_directory,
     resume_directory,
 )
@@ -33,10 +33,6 @@ from ..runner import (
 __all__ = ["ViewError", "ViewResult", "open_source", "view_path", "write_back"]
 
 log = logging.getLogger("edmd")
-
-
-class ViewError(RunUsageError):
-    """The view cannot start: a missing optional dependency, a bad source (exit code 2)."""
 
 
 @dataclass
