@@ -14,10 +14,19 @@ def small_state(dim, n=None, eta=0.2, seed=0, **kw):
     return edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed, **kw)
 
 
+def engine_arrays(sim) -> dict:
+    """Every engine array of ``sim`` by its name in ``edmd.engine.state.NAMES`` (particles,
+    cells, queue, the scalars ``fs``/``ist``: times, virial, dissipated energy, counters...).
+    The engine state has no public accessor on purpose (its public form is the checkpoint);
+    tests that must see all of it take it here, in one place."""
+    return sim._a
+
+
 def same_arrays(sim_a, sim_b):
-    """True if two simulations hold bit-identical engine state."""
-    a, b = sim_a._a, sim_b._a
-    return all(np.array_equal(a[k], b[k]) for k in a)
+    """True if two simulations hold bit-identical engine state: every engine array and
+    scalar, nothing left out."""
+    a, b = engine_arrays(sim_a), engine_arrays(sim_b)
+    return set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
 
 
 def assert_resume_matches(cfg, tmp_path, total, part):

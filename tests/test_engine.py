@@ -317,7 +317,7 @@ def test_rescaling_keeps_true_time_and_velocities(dim):
     np.testing.assert_allclose(scaled.velocities,
                                plain.velocities - plain.state.momentum / state.masses.sum(),
                                rtol=1e-10, atol=1e-12)
-    assert scaled._a["fs"][E.DISSIPATED] == plain._a["fs"][E.DISSIPATED]  # true units
+    assert scaled.dissipated_energy == plain.dissipated_energy  # true units
 
 
 def test_restitution_models_lowering_agrees():
@@ -421,8 +421,8 @@ def test_crossing_skin_changes_no_collision(dim, eta, monkeypatch):
     pairs_b, times_b = collision_sequence(at_wall, 400)
     assert pairs_a == pairs_b
     np.testing.assert_allclose(times_a, times_b, rtol=1e-9, atol=1e-12)
-    crossings_a = with_skin._a["ist"][E.CROSSINGS]
-    crossings_b = at_wall._a["ist"][E.CROSSINGS]
+    crossings_a = with_skin.counters.crossings
+    crossings_b = at_wall.counters.crossings
     assert crossings_a < 0.9 * crossings_b, (crossings_a, crossings_b)
 
 

@@ -11,7 +11,7 @@ import edmd
 from edmd.errors import InvalidParameterError
 from edmd.observe import (Every, LogSpaced, Observer, PositionSampler, SubBoxCounter, ThermoLog,
                           VelocitySampler, per_particle_to_collisions)
-from conftest import small_state
+from conftest import same_arrays, small_state
 
 
 class Probe(Observer):
@@ -139,8 +139,8 @@ def test_observers_do_not_change_the_trajectory(dim):
         watched.attach(obs)
     watched.run(collisions=6000)
     assert all(len(obs) > 5 for obs in observers)
-    a, b = plain._a, watched._a
-    assert all(np.array_equal(a[k], b[k]) for k in a if k != "fs")
+    # every engine array, the scalars (times, virial, dissipated energy) included
+    assert same_arrays(plain, watched)
     assert plain.time == watched.time
 
 

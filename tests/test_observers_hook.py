@@ -33,6 +33,8 @@ def test_observers_fire_exactly_and_do_not_perturb(dim):
     times = [t for _, t in by_t.seen]
     assert len(times) > 3
     np.testing.assert_allclose(times, 0.25 * np.arange(1, len(times) + 1), rtol=0, atol=1e-12)
-    a, b = plain._a, watched._a
     # every engine array, the scalars (times, virial, dissipated energy) included
-    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert same_arrays(plain, watched)
+    assert watched.virial_sum == plain.virial_sum
+    assert watched.dissipated_energy == plain.dissipated_energy
+    assert watched.counters == plain.counters

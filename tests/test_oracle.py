@@ -92,7 +92,9 @@ def test_random_small_systems_match_oracle(seed, dim, eta, eps, n):
     try:
         state = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed)
     except edmd.InvalidStateError:
-        return  # box below 3 diameters for tiny n: rejected by design
+        state = None  # box below 3 diameters for tiny n: rejected by design
+    # a rejected example is reported as such by hypothesis, not counted as a pass
+    assume(state is not None)
     assume(resolvable(state, eps, n))
     assert_agree(state, eps, n)
 

@@ -12,7 +12,6 @@ import sys
 import threading
 import time
 
-import numpy as np
 import pytest
 
 pytest.importorskip("dask.distributed")
@@ -21,6 +20,7 @@ pytest.importorskip("pyarrow")
 from edmd.runner import LOCK_FILE, run_directory  # noqa: E402
 from edmd.simulation import Simulation  # noqa: E402
 from edmd.sweep import DONE_FILE, run_job  # noqa: E402
+from conftest import same_arrays  # noqa: E402
 
 CFG = {"system": {"n": 100, "packing_fraction": 0.2, "seed": 2},
        "run": {"collisions_per_particle": 400},
@@ -61,7 +61,7 @@ def test_run_job_stops_on_the_stop_file_and_continues_bit_identically(tmp_path):
     for name in ("thermo.csv",):
         assert open(os.path.join(job, name)).read() == open(os.path.join(ref, name)).read()
     a, b = (Simulation.load(os.path.join(d, "checkpoint.npz")) for d in (job, ref))
-    assert all(np.array_equal(a._a[k], b._a[k]) for k in a._a)
+    assert same_arrays(a, b)
 
 
 SWEEP = """\
