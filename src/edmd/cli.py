@@ -408,16 +408,15 @@ def system_info() -> dict:
 
 
 def _numba_cache() -> str:
-    cache = os.environ.get("NUMBA_CACHE_DIR")
-    if cache:
-        return f"{cache} (NUMBA_CACHE_DIR)"
-    import edmd.engine
+    """Where the engine's compiled code is cached (one directory per hash of the engine
+    sources, see :mod:`edmd.engine`) and how much of it is there."""
+    from .engine import loop
 
-    d = os.path.join(os.path.dirname(edmd.engine.__file__), "__pycache__")
+    d = loop.run_loop.stats.cache_path
     n = len([f for f in os.listdir(d) if f.endswith(".nbi")]) if os.path.isdir(d) else 0
     state = f"{n} compiled functions cached" if n else "empty: the first run compiles"
-    if not os.access(os.path.dirname(d), os.W_OK):
-        state += "; not writable, Numba falls back to a user cache directory"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        state += "; under NUMBA_CACHE_DIR"
     return f"{d} ({state})"
 
 
