@@ -1,6 +1,7 @@
 import numpy as np
 
 import edmd
+
 from conftest import same_arrays, small_state
 
 

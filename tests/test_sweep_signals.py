@@ -20,6 +20,7 @@ pytest.importorskip("pyarrow")
 from edmd.runner import LOCK_FILE, run_directory  # noqa: E402
 from edmd.simulation import Simulation  # noqa: E402
 from edmd.sweep import DONE_FILE, run_job  # noqa: E402
+
 from conftest import same_arrays  # noqa: E402
 
 CFG = {"system": {"n": 100, "packing_fraction": 0.2, "seed": 2},

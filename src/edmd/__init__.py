@@ -6,10 +6,22 @@ Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
 from . import boundary, restitution
 from .boundary import Boundaries, SawtoothWall, ThermalWall, Wall
 from .driving import Andersen, WhiteNoise
-from .errors import (AnalysisError, CheckpointError, ConfigError, EdmdError,
-                     InelasticCollapseError, InvalidParameterError, InvalidStateError, MovieError,
-                     OutputError, RunUsageError, SimulationError, SweepError, TrajectoryError,
-                     ViewError)
+from .errors import (
+    AnalysisError,
+    CheckpointError,
+    ConfigError,
+    EdmdError,
+    InelasticCollapseError,
+    InvalidParameterError,
+    InvalidStateError,
+    MovieError,
+    OutputError,
+    RunUsageError,
+    SimulationError,
+    SweepError,
+    TrajectoryError,
+    ViewError,
+)
 from .restitution import TC, Constant, Viscoelastic
 from .state import State
 

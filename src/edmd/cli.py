@@ -22,8 +22,15 @@ import sys
 
 import click
 
-from .errors import (EXIT_FAILURE, EXIT_USAGE, AnalysisError, EdmdError, InelasticCollapseError,
-                     MovieError, OutputError)
+from .errors import (
+    EXIT_FAILURE,
+    EXIT_USAGE,
+    AnalysisError,
+    EdmdError,
+    InelasticCollapseError,
+    MovieError,
+    OutputError,
+)
 
 EXIT_OK = 0
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
@@ -33,13 +40,16 @@ _log = logging.getLogger("edmd")
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
+class _CliHandler(logging.StreamHandler):
+    """The handler the command adds to the ``edmd`` logger (once, however often it is set up)."""
+
+
 def _setup_logging(quiet: bool, verbose: bool = False) -> None:
     level = logging.WARNING if quiet else (logging.DEBUG if verbose else logging.INFO)
     _log.setLevel(level)
-    if not any(getattr(h, "_edmd_cli", False) for h in _log.handlers):
-        h = logging.StreamHandler(sys.stderr)
+    if not any(isinstance(h, _CliHandler) for h in _log.handlers):
+        h = _CliHandler(sys.stderr)
         h.setFormatter(logging.Formatter("edmd: %(message)s"))
-        h._edmd_cli = True
         _log.addHandler(h)
         _log.propagate = False
 
@@ -69,7 +79,8 @@ def cli():
     """
 
 
-@cli.command("run", short_help="Run a simulation from a TOML config.", context_settings=CONTEXT, epilog="""\b
+@cli.command("run", short_help="Run a simulation from a TOML config.", context_settings=CONTEXT,
+             epilog="""\b
 Examples:
   edmd run run.toml                       results in ./run/
   edmd run run.toml --out runs/eps09 --set model.restitution=0.9
@@ -106,7 +117,8 @@ def run_cmd(config, overrides, out, quiet, force, verbose):
     _finish(result, quiet)
 
 
-@cli.command("resume", short_help="Continue a run from its checkpoint.", context_settings=CONTEXT, epilog="""\b
+@cli.command("resume", short_help="Continue a run from its checkpoint.", context_settings=CONTEXT,
+             epilog="""\b
 Examples:
   edmd resume runs/a                                 finish an interrupted run
   edmd resume runs/a --collisions-per-particle 1000  extend it to c = 1000 in total
@@ -289,7 +301,7 @@ def movie_cmd(directory, color, fps, max_frames, out, no_gif, no_mp4, quiet):
 @cli.command("report", short_help="A self-contained HTML report of a run.",
              context_settings=CONTEXT, epilog="""\b
 Examples:
-  edmd report runs/a                  runs/a/report.html (analyses and movie made if missing or stale)
+  edmd report runs/a                  runs/a/report.html (analyses, movie made if missing/stale)
   edmd report runs/a --reanalyze      redo the analyses first
   edmd report runs/a --no-movie --out a.html""")
 @click.argument("directory", type=click.Path(file_okay=False))
@@ -297,8 +309,8 @@ Examples:
               help="Output file (default DIRECTORY/report.html).")
 @click.option("--reanalyze", is_flag=True, help="Run the analyses again even if "
                                                 "analysis.json exists.")
-@click.option("--movie/--no-movie", default=True, show_default=True, help="Embed the movie GIF "
-                                                                          "(made if missing or stale).")
+@click.option("--movie/--no-movie", default=True, show_default=True,
+              help="Embed the movie GIF (made if missing or stale).")
 @click.option("--color", type=click.Choice(["speed", "density"]), default="speed",
               show_default=True, help="Movie colouring, if the movie is made now.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only where the report is.")
@@ -347,7 +359,8 @@ def demo_cmd(out, quick, quiet):
     click.echo(f"report: {os.path.abspath(path)}")
 
 
-@cli.command("config", short_help="Print an example config or check one.", context_settings=CONTEXT, epilog="""\b
+@cli.command("config", short_help="Print an example config or check one.",
+             context_settings=CONTEXT, epilog="""\b
 Examples:
   edmd config --example > run.toml        start from the commented defaults
   edmd config run.toml                    check run.toml; print every key's value

@@ -27,7 +27,7 @@ class _ShownError(click.ClickException):
 
     def __init__(self, exc: EdmdError):
         super().__init__(str(exc))
-        self.exit_code = exc.exit_code
+        self.exit_code = exc.exit_code  # type: ignore[misc]  # click's is a class default
 
     def show(self, file=None):
         click.echo(f"edmd: error: {self.format_message()}", err=True)

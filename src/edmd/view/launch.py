@@ -75,7 +75,7 @@ def open_source(path, overrides=()) -> Source:
     """The simulation ``path`` names: a TOML config (a new run, with ``overrides`` as
     ``edmd run --set`` takes them) or a run directory (continued from its checkpoint)."""
     from ..io.config import load_config, read_resolved
-    from ..runner import interval_collisions, build_state
+    from ..runner import build_state, interval_collisions
     from ..simulation import Simulation
 
     path = os.fspath(path)
@@ -113,15 +113,13 @@ def write_back(source: Source, session, *, quiet: bool = False) -> RunResult | N
     upto = session.branched_at if session.branched_at is not None else session.collisions
     if upto <= source.start_collisions:
         return None
-    if session.branched_at is None and session.ended_at_target:
-        # stopped exactly at the run's own length (maybe a time between collisions): the same
-        # length gives the same end
-        length = {}
-    else:
-        length = {"collisions": int(upto)}
+    # stopped exactly at the run's own length (maybe a time between collisions): the same
+    # length (None) gives the same end
+    at_own_end = session.branched_at is None and session.ended_at_target
+    collisions = None if at_own_end else int(upto)
     log.info("writing the %d collisions watched into %s", upto - source.start_collisions,
              source.run_dir)
-    return resume_directory(source.run_dir, quiet=quiet, **length)
+    return resume_directory(source.run_dir, collisions=collisions, quiet=quiet)
 
 
 def view_path(path, *, host: str = "127.0.0.1", port: int = 0, overrides=(),
