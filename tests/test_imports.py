@@ -1,0 +1,126 @@
+"""The package's layers import only downwards (docs: DESIGN.md, "Layout"): every import in every
+module of src/edmd, at module level or inside a function, is read with ``ast`` and checked
+against the layer order
+
+    engine < models (errors, restitution, boundary, driving, io.files) < state (+ io formats)
+    < init < simulation < observe < analysis < rundir < sweep < demo < cli
+
+The imports that break it today are listed in KNOWN_UPWARD with the reason; the list may only
+shrink (a listed import that is gone fails the test too, so that it is crossed off)."""
+
+import ast
+import pathlib
+
+import edmd
+
+SRC = pathlib.Path(edmd.__file__).resolve().parent
+
+#: layer of each module, by the longest matching dotted prefix (higher = further from the engine)
+LAYERS = {
+    "edmd.engine": 0,
+    # models and small utilities every layer may use
+    "edmd.errors": 1, "edmd.restitution": 1, "edmd.boundary": 1, "edmd.driving": 1,
+    "edmd.io.files": 1,
+    "edmd.state": 2,
+    # file formats: trajectory (GSD) and config (TOML) know the State and the models
+    "edmd.io": 2,
+    # init: random states and lattice starts; today State.random in edmd.state (layer 2)
+    "edmd.simulation": 4,
+    "edmd.reference": 4,  # the brute-force oracle: a second simulation
+    "edmd.observe": 5,
+    "edmd.analysis": 6,
+    # rundir: one run directory (run/resume, analyze, report, movie) and its live view
+    "edmd.runner": 7, "edmd.analyze": 7, "edmd.report": 7, "edmd.movie": 7, "edmd.view": 7,
+    "edmd.sweep": 8, "edmd.sweep_cli": 8,
+    "edmd.study": 9, "edmd.cooling_demo": 9, "edmd.demo": 9,
+    "edmd.cli": 10,
+}
+
+#: (importer, imported) pairs that go up a layer today, each with why; to be removed, not added
+KNOWN_UPWARD = {
+    # State.random melts a lattice start with a Simulation (the issue-13 cycle; the cure is an
+    # init layer above simulation)
+    ("edmd.state", "edmd.simulation"),
+    # the a2 observer uses the Sonine coefficient of the analysis (to move below observe)
+    ("edmd.observe", "edmd.analysis.thermalization"),
+    # the checkpoint check (plain Python, not compiled) raises edmd errors; errors.py
+    # imports nothing, so there is no cycle: errors could equally sit below the engine
+    ("edmd.engine.validate", "edmd.errors"),
+}
+
+
+def _module_name(path: pathlib.Path) -> str:
+    parts = list(path.relative_to(SRC.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _is_module(name: str) -> bool:
+    rel = pathlib.Path(*name.split(".")[1:])
+    return (SRC / rel).with_suffix(".py").is_file() or (SRC / rel / "__init__.py").is_file()
+
+
+def _imports(path: pathlib.Path, name: str):
+    """Every edmd module ``path`` imports (``from .x import y`` names ``.x.y`` if that is a
+    module), at any depth of the file."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names if a.name.split(".")[0] == "edmd")
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target.split(".")[0] != "edmd":
+                continue
+            subs = [f"{target}.{a.name}" for a in node.names if _is_module(f"{target}.{a.name}")]
+            yield from subs or [target]
+
+
+def _layer(name: str) -> int | None:
+    match = max((p for p in LAYERS if name == p or name.startswith(p + ".")), key=len,
+                default=None)
+    return None if match is None else LAYERS[match]
+
+
+def _modules():
+    return {_module_name(p): p for p in sorted(SRC.rglob("*.py"))}
+
+
+def _upward_imports():
+    found = set()
+    for name, path in _modules().items():
+        if name == "edmd":
+            continue  # the package's front door re-exports every layer
+        for target in _imports(path, name):
+            if target == "edmd":
+                continue  # `import edmd` for edmd.__version__ (the package is imported anyway)
+            if _layer(target) > _layer(name):
+                found.add((name, target))
+    return found
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in _modules() if m != "edmd" and _layer(m) is None] == []
+
+
+def test_the_import_reader_sees_function_level_and_relative_imports():
+    imports = set(_imports(SRC / "cli.py", "edmd.cli"))
+    assert "edmd.runner" in imports  # inside a command function
+    assert "edmd.errors" in imports  # module level, relative
+    assert "edmd.engine.loop" in imports  # `from .engine import loop` names the module
+
+
+def test_no_module_imports_from_a_layer_above_it():
+    upward = _upward_imports()
+    new = sorted(upward - KNOWN_UPWARD)
+    assert not new, ("these imports go up a layer (see DESIGN.md; move the code, or the "
+                     f"import, down): {new}")
+
+
+def test_the_known_exceptions_are_still_needed():
+    gone = sorted(KNOWN_UPWARD - _upward_imports())
+    assert not gone, f"these upward imports are gone: remove them from KNOWN_UPWARD: {gone}"
