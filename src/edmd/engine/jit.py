@@ -20,9 +20,10 @@ import tempfile
 
 from numba import njit
 from numba.core import config as numba_config
-# Numba's documented extension point for cache locations is NUMBA_CACHE_LOCATOR_CLASSES (a
-# list of _CacheLocator subclasses); these names have been stable from Numba 0.5x to 0.68,
-# and tests/test_engine_cache.py notices if they move.
+
+# Numba has no public API for where a function caches; its list of _CacheLocator subclasses
+# (CacheImpl._locator_classes, and the NUMBA_CACHE_LOCATOR_CLASSES variable of recent
+# versions) is the extension point. tests/test_engine_cache.py notices if these names move.
 from numba.core.caching import CacheImpl, _CacheLocator, _SourceFileBackedLocatorMixin
 
 
