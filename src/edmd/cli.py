@@ -22,9 +22,17 @@ import sys
 
 import click
 
-from .errors import EdmdError
+from .errors import (
+    EXIT_FAILURE,
+    EXIT_USAGE,
+    AnalysisError,
+    EdmdError,
+    InelasticCollapseError,
+    MovieError,
+    OutputError,
+)
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_OK = 0
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
 
 _log = logging.getLogger("edmd")
@@ -32,13 +40,16 @@ _log = logging.getLogger("edmd")
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
+class _CliHandler(logging.StreamHandler):
+    """The handler the command adds to the ``edmd`` logger (once, however often it is set up)."""
+
+
 def _setup_logging(quiet: bool, verbose: bool = False) -> None:
     level = logging.WARNING if quiet else (logging.DEBUG if verbose else logging.INFO)
     _log.setLevel(level)
-    if not any(getattr(h, "_edmd_cli", False) for h in _log.handlers):
-        h = logging.StreamHandler(sys.stderr)
+    if not any(isinstance(h, _CliHandler) for h in _log.handlers):
+        h = _CliHandler(sys.stderr)
         h.setFormatter(logging.Formatter("edmd: %(message)s"))
-        h._edmd_cli = True
         _log.addHandler(h)
         _log.propagate = False
 
@@ -68,7 +79,8 @@ def cli():
     """
 
 
-@cli.command("run", short_help="Run a simulation from a TOML config.", context_settings=CONTEXT, epilog="""\b
+@cli.command("run", short_help="Run a simulation from a TOML config.", context_settings=CONTEXT,
+             epilog="""\b
 Examples:
   edmd run run.toml                       results in ./run/
   edmd run run.toml --out runs/eps09 --set model.restitution=0.9
@@ -105,7 +117,8 @@ def run_cmd(config, overrides, out, quiet, force, verbose):
     _finish(result, quiet)
 
 
-@cli.command("resume", short_help="Continue a run from its checkpoint.", context_settings=CONTEXT, epilog="""\b
+@cli.command("resume", short_help="Continue a run from its checkpoint.", context_settings=CONTEXT,
+             epilog="""\b
 Examples:
   edmd resume runs/a                                 finish an interrupted run
   edmd resume runs/a --collisions-per-particle 1000  extend it to c = 1000 in total
@@ -150,8 +163,6 @@ def _finish(result, quiet: bool) -> None:
 
 # ------------------------------------------------------------------- analyze, plot, movie, report
 def _run_dir(directory: str) -> str:
-    from .analyze import AnalysisError
-
     if not os.path.isdir(directory):
         raise AnalysisError(f"{directory!r} is not a directory")
     if not os.path.exists(os.path.join(directory, "config.resolved.json")):
@@ -166,8 +177,6 @@ def _writable(directory: str, what: str, fix: str) -> None:
     ffmpeg's own output). Writability is proven by creating a file: ``os.access`` answers yes
     to root on an immutable directory or a read-only mount."""
     import tempfile
-
-    from .runner import OutputError
 
     directory = directory or "."
     if not os.path.isdir(directory):
@@ -267,7 +276,7 @@ def movie_cmd(directory, color, fps, max_frames, out, no_gif, no_mp4, quiet):
     needs the imageio-ffmpeg package: pip install 'edmd[movie]'; without it only the GIF is
     written) and a GIF, which every browser plays (the report embeds it). 3D runs show the
     cross-section with the mid-plane z = Lz/2."""
-    from .movie import MovieError, make_movie
+    from .movie import make_movie
 
     _setup_logging(quiet)
     if no_gif and no_mp4:
@@ -292,7 +301,7 @@ def movie_cmd(directory, color, fps, max_frames, out, no_gif, no_mp4, quiet):
 @cli.command("report", short_help="A self-contained HTML report of a run.",
              context_settings=CONTEXT, epilog="""\b
 Examples:
-  edmd report runs/a                  runs/a/report.html (analyses and movie made if missing or stale)
+  edmd report runs/a                  runs/a/report.html (analyses, movie made if missing/stale)
   edmd report runs/a --reanalyze      redo the analyses first
   edmd report runs/a --no-movie --out a.html""")
 @click.argument("directory", type=click.Path(file_okay=False))
@@ -300,8 +309,8 @@ Examples:
               help="Output file (default DIRECTORY/report.html).")
 @click.option("--reanalyze", is_flag=True, help="Run the analyses again even if "
                                                 "analysis.json exists.")
-@click.option("--movie/--no-movie", default=True, show_default=True, help="Embed the movie GIF "
-                                                                          "(made if missing or stale).")
+@click.option("--movie/--no-movie", default=True, show_default=True,
+              help="Embed the movie GIF (made if missing or stale).")
 @click.option("--color", type=click.Choice(["speed", "density"]), default="speed",
               show_default=True, help="Movie colouring, if the movie is made now.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only where the report is.")
@@ -339,7 +348,6 @@ def demo_cmd(out, quick, quiet):
     fraction) and the freely cooling gas (Haff's law, a2, clustering), with every number in
     summary.json and everything in one self-contained report.html."""
     from .demo import run_demo
-    from .runner import OutputError
 
     try:
         os.makedirs(out, exist_ok=True)
@@ -351,7 +359,8 @@ def demo_cmd(out, quick, quiet):
     click.echo(f"report: {os.path.abspath(path)}")
 
 
-@cli.command("config", short_help="Print an example config or check one.", context_settings=CONTEXT, epilog="""\b
+@cli.command("config", short_help="Print an example config or check one.",
+             context_settings=CONTEXT, epilog="""\b
 Examples:
   edmd config --example > run.toml        start from the commented defaults
   edmd config run.toml                    check run.toml; print every key's value
@@ -412,16 +421,15 @@ def system_info() -> dict:
 
 
 def _numba_cache() -> str:
-    cache = os.environ.get("NUMBA_CACHE_DIR")
-    if cache:
-        return f"{cache} (NUMBA_CACHE_DIR)"
-    import edmd.engine
+    """Where the engine's compiled code is cached (one directory per hash of the engine
+    sources, see :mod:`edmd.engine`) and how much of it is there."""
+    from .engine import loop
 
-    d = os.path.join(os.path.dirname(edmd.engine.__file__), "__pycache__")
+    d = loop.run_loop.stats.cache_path
     n = len([f for f in os.listdir(d) if f.endswith(".nbi")]) if os.path.isdir(d) else 0
     state = f"{n} compiled functions cached" if n else "empty: the first run compiles"
-    if not os.access(os.path.dirname(d), os.W_OK):
-        state += "; not writable, Numba falls back to a user cache directory"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        state += "; under NUMBA_CACHE_DIR"
     return f"{d} ({state})"
 
 
@@ -494,13 +502,8 @@ cli.add_command(sweep_report_cmd)
 
 # ------------------------------------------------------------------------------- entry point
 def main(argv=None) -> int:
-    """The ``edmd`` console script: runs the click app and maps errors to exit codes."""
-    from .analyze import AnalysisError
-    from .errors import CheckpointError
-    from .io.config import ConfigError
-    from .movie import MovieError
-    from .runner import RunUsageError
-
+    """The ``edmd`` console script: runs the click app and maps errors to exit codes (an
+    edmd error exits with its class's ``exit_code``, see :mod:`edmd.errors`)."""
     debug = bool(os.environ.get("EDMD_DEBUG"))
     try:
         rv = cli.main(args=argv, prog_name="edmd", standalone_mode=False)
@@ -513,12 +516,6 @@ def main(argv=None) -> int:
     except click.exceptions.Abort:
         click.echo("edmd: aborted", err=True)
         return 130
-    except (ConfigError, RunUsageError, AnalysisError, MovieError, CheckpointError) as e:
-        # a corrupt or foreign checkpoint is bad input, like a bad config: exit 2
-        if debug:
-            raise
-        click.echo(f"edmd: error: {e}", err=True)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         if debug:
             raise
@@ -542,14 +539,12 @@ def main(argv=None) -> int:
     except EdmdError as e:
         if debug:
             raise
-        from .errors import InelasticCollapseError
-
         msg = f"edmd: error: {e}"
         if isinstance(e, InelasticCollapseError):
             msg += ('\nIn a config file:  [model] restitution = { model = "tc", eps = 0.8, '
                     'tc = 1e-4 }  or  { model = "viscoelastic", eps_at = 0.8, speed = 1.0 }')
         click.echo(msg, err=True)
-        return EXIT_FAILURE
+        return e.exit_code
     except Exception:
         import traceback
 

@@ -66,7 +66,7 @@ import traceback
 import numpy as np
 
 from .analysis.result import mean_over_seeds
-from .errors import EdmdError
+from .errors import EdmdError, SweepError
 from .io import thermo as _thermo
 from .io.files import atomic_file, atomic_write_text
 
@@ -80,10 +80,6 @@ RESULTS = "results"
 SUMMARY = "summary"
 SIGNIFICANT_DIGITS = 12
 _SWEEP_KEYS = {"base", "seed", "seeds", "seed_key", "grid", "points", "analysis", "name"}
-
-
-class SweepError(EdmdError, ValueError):
-    """A sweep file is invalid, or the output directory holds a different sweep."""
 
 
 # --------------------------------------------------------------------------------- state points
