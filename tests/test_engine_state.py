@@ -21,7 +21,8 @@ def test_groups_cover_the_table_in_order():
     assert members[E.Particles] == list(E.Particles._fields)
     # + the derived skin, period and |g|, and the walls
     assert members[E.Grid] == list(E.Grid._fields)[:-4]
-    assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields]
+    # + the shared clock (the scalars' fs) and the derived "moving"
+    assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields[:-2]]
     assert members[E.Drive] == ["kick_params", "kick_work", "kicks", "engine_of", "rng"]
     assert len(E.Drive._fields) == 5
     assert len(members[E.Events]) == len(E.Events._fields) == 3

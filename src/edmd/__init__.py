@@ -4,7 +4,7 @@ Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
 """
 
 from . import boundary, restitution
-from .boundary import Boundaries, SawtoothWall, ThermalWall, Wall
+from .boundary import Boundaries, SawtoothWall, SinusoidalWall, ThermalWall, Wall
 from .driving import Andersen, WhiteNoise
 from .errors import (CheckpointError, EdmdError, InelasticCollapseError, InvalidParameterError,
                      InvalidStateError, SimulationError)
@@ -15,7 +15,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "State", "Simulation", "restitution", "Constant", "TC", "Viscoelastic",
-    "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "WhiteNoise",
+    "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "SinusoidalWall",
+    "WhiteNoise",
     "Andersen",
     "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
     "SimulationError", "InelasticCollapseError", "__version__",

@@ -29,7 +29,21 @@ Banavar, Phys. Rev. E 57, R17 (1998): emitting a plain Maxwellian instead would 
 :class:`SawtoothWall` (``speed`` V > 0, ``restitution`` ε_w): the standard simplified vibrating
 wall (McNamara & Luding, Phys. Rev. E 58, 813 (1998)): the wall stays where it is but every
 particle meets it while it moves into the box at speed V, so v_n' = −ε_w v_n + (1 + ε_w) V.
-It injects energy at every hit; with gravity (to come) it drives a vibrated bed.
+It injects energy at every hit; with gravity it drives a vibrated bed.
+
+:class:`SinusoidalWall` (``amplitude`` A >= 0, ``angular_frequency`` ω > 0 in radians per time
+unit, ``restitution`` ε_w, ``phase`` φ): a wall that really moves, as in a vibrated-bed
+experiment: z_w(t) = z_0 − A cos(ω t + φ) about a nominal plane z_0 = face + A. Convention: the
+wall only ever moves *inwards* from its box face, so that the box still holds every particle:
+its distance from the face at (absolute, true) time t is
+
+    s(t) = A (1 − cos(ω t + φ)),   in [0, 2A],
+
+(the lower wall sits at x_k = s(t), the upper one at x_k = L_k − s(t)), and it moves inwards at
+u(t) = A ω sin(ω t + φ). With the default φ = 0 the wall starts at its face, at rest (so that
+:meth:`State.random(..., walls=...) <edmd.State.random>` placements fit); φ = π/2 starts it at
+A, moving inwards at its peak speed A ω. The wall is infinitely heavy: a particle hitting it at
+inward normal velocity v_n (with v_n − u < 0) leaves with v_n' = u − ε_w (v_n − u).
 """
 
 from __future__ import annotations
@@ -47,6 +61,10 @@ KIND_PERIODIC = 0
 KIND_WALL = 1
 KIND_THERMAL = 2
 KIND_SAWTOOTH = 3
+KIND_SINUSOIDAL = 4
+
+#: parameters per lowered wall (the columns of the engine's ``Walls.params``)
+N_WALL_PARAMS = 4
 
 AXES = ("x", "y", "z")
 
@@ -79,6 +97,16 @@ class WallModel:
     def conservative(self) -> bool:
         """True if a hit never changes the particle's kinetic energy."""
         return False
+
+    def offset(self, time: float) -> float:
+        """How far (length) the wall plane is inside its box face at true time ``time``; 0 for
+        a wall that stays at its face."""
+        return 0.0
+
+    @property
+    def reach(self) -> float:
+        """The largest :meth:`offset`: how far into the box the wall ever comes."""
+        return 0.0
 
     def to_dict(self) -> dict:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -154,7 +182,73 @@ class SawtoothWall(WallModel):
         return {"kind": "sawtooth", "speed": self.speed, "restitution": self.restitution}
 
 
-_CLASSES = {"wall": Wall, "thermal": ThermalWall, "sawtooth": SawtoothWall}
+@dataclass(frozen=True)
+class SinusoidalWall(WallModel):
+    """A wall vibrating along its normal: at true time t it is s(t) = A (1 − cos(ω t + φ))
+    inside its box face and moves inwards at u(t) = A ω sin(ω t + φ) (see the module
+    docstring; φ = 0 starts it at its face, at rest). ``amplitude`` A >= 0 (length),
+    ``angular_frequency`` ω > 0 (radians per time unit: the period is 2π/ω), ``restitution``
+    ε_w in [0, 1] (of the velocity relative to the wall), ``phase`` φ (radians). The peak wall
+    speed is A ω; the box must hold the excursion 2A of both walls of an axis plus a particle.
+    """
+
+    amplitude: float
+    angular_frequency: float
+    restitution: float = 1.0
+    phase: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "amplitude",
+                           _number(self.amplitude, "sinusoidal wall amplitude", 0.0, math.inf))
+        if math.isinf(self.amplitude):
+            raise InvalidParameterError("sinusoidal wall amplitude must be finite, got inf")
+        object.__setattr__(self, "angular_frequency", _positive(
+            self.angular_frequency, "sinusoidal wall angular_frequency (radians per time unit)"))
+        object.__setattr__(self, "restitution",
+                           _number(self.restitution, "wall restitution", 0.0, 1.0))
+        phase = _number(self.phase, "sinusoidal wall phase", -math.inf, math.inf)
+        if not math.isfinite(phase):
+            raise InvalidParameterError(f"sinusoidal wall phase must be finite, got {phase!r}")
+        object.__setattr__(self, "phase", phase)
+
+    def offset(self, time):
+        return self.amplitude * (1.0 - math.cos(self.angular_frequency * time + self.phase))
+
+    def velocity(self, time: float) -> float:
+        """The wall's inward velocity u(t) = A ω sin(ω t + φ) at true time ``time``."""
+        return (self.amplitude * self.angular_frequency
+                * math.sin(self.angular_frequency * time + self.phase))
+
+    @property
+    def reach(self):
+        return 2.0 * self.amplitude
+
+    @property
+    def peak_speed(self) -> float:
+        """A ω, the wall's largest speed."""
+        return self.amplitude * self.angular_frequency
+
+    def reflect(self, normal_velocity, mass=1.0, rng=None, time=0.0):
+        """v_n' = u − ε_w (v_n − u), u the wall's inward velocity at true time ``time``."""
+        u = self.velocity(time)
+        return u - self.restitution * (normal_velocity - u)
+
+    def lower(self):
+        return KIND_SINUSOIDAL, np.array([self.restitution, self.amplitude,
+                                          self.angular_frequency, self.phase])
+
+    @property
+    def conservative(self):
+        return self.restitution == 1.0 and self.amplitude == 0.0
+
+    def to_dict(self):
+        return {"kind": "sinusoidal", "amplitude": self.amplitude,
+                "angular_frequency": self.angular_frequency, "restitution": self.restitution,
+                "phase": self.phase}
+
+
+_CLASSES = {"wall": Wall, "thermal": ThermalWall, "sawtooth": SawtoothWall,
+            "sinusoidal": SinusoidalWall}
 
 
 def wall_from_dict(d: dict) -> WallModel:
@@ -182,8 +276,12 @@ class Boundaries:
     """Which axes of the box are periodic and which have walls.
 
     ``Boundaries(y=edmd.Wall())`` puts elastic walls at both ends of y (x stays periodic);
-    ``Boundaries(z=(edmd.ThermalWall(2.0), edmd.Wall()))`` a hot floor and a hard lid. Every
-    axis not named is periodic; ``Boundaries()`` is the fully periodic box.
+    ``Boundaries(z=(edmd.ThermalWall(2.0), edmd.Wall()))`` a hot floor and a hard lid;
+    ``Boundaries(y=(edmd.SinusoidalWall(0.5, 6.0, 0.9), edmd.Wall()))`` a floor
+    vibrating with amplitude 0.5 at ω = 6 under a hard lid. Every axis not named is periodic;
+    ``Boundaries()`` is the fully periodic box. Kinds: :class:`Wall`, :class:`ThermalWall`,
+    :class:`SawtoothWall`, :class:`SinusoidalWall`; :meth:`to_dict` / :meth:`from_dict`
+    (``{"y": [{"kind": "sinusoidal", "amplitude": ...}, {"kind": "wall", ...}]}``) cover all.
     """
 
     def __init__(self, x=None, y=None, z=None):
@@ -220,17 +318,37 @@ class Boundaries:
         return all(w.conservative for p in self.walls.values() if p for w in p)
 
     def lower(self, dim: int) -> tuple[np.ndarray, np.ndarray]:
-        """(kind (2d,), params (2d, 2)) per wall w = 2k (lower) / 2k + 1 (upper) of axis k;
-        kind 0 on periodic axes. Empty arrays for a fully periodic box."""
+        """(kind (2d,), params (2d, N_WALL_PARAMS)) per wall w = 2k (lower) / 2k + 1 (upper)
+        of axis k, each wall's parameters padded with zeros; kind 0 on periodic axes. Empty
+        arrays for a fully periodic box."""
         self.check_dim(dim)
         if not self.axes(dim):
-            return np.zeros(0, np.int64), np.zeros((0, 2))
+            return np.zeros(0, np.int64), np.zeros((0, N_WALL_PARAMS))
         kind = np.zeros(2 * dim, np.int64)
-        params = np.zeros((2 * dim, 2))
+        params = np.zeros((2 * dim, N_WALL_PARAMS))
         for k in self.axes(dim):
             for upper in (0, 1):
-                kind[2 * k + upper], params[2 * k + upper] = self.wall(k, bool(upper)).lower()
+                code, p = self.wall(k, bool(upper)).lower()
+                kind[2 * k + upper] = code
+                params[2 * k + upper, :p.shape[0]] = p
         return kind, params
+
+    @property
+    def moving(self) -> bool:
+        """True if some wall moves (a :class:`SinusoidalWall` of non-zero amplitude)."""
+        return any(w.reach > 0 for p in self.walls.values() if p for w in p)
+
+    def check_box(self, box, dmax: float) -> None:
+        """Raise InvalidParameterError unless every walled axis holds both walls' full
+        excursions plus a particle of diameter ``dmax``."""
+        for k in self.axes(len(box)):
+            low, high = self.wall(k, False).reach, self.wall(k, True).reach
+            if low + high + dmax >= box[k]:
+                raise InvalidParameterError(
+                    f"the walls of axis {AXES[k]} come {low:g} and {high:g} into the box (twice "
+                    f"each sinusoidal amplitude), which with a particle of diameter {dmax:g} "
+                    f"does not fit in the box length {box[k]:g}: use a smaller amplitude or a "
+                    "longer box")
 
     def to_dict(self) -> dict:
         """JSON-able; only the walled axes appear. Inverted by :meth:`from_dict`."""
@@ -267,14 +385,16 @@ def as_boundaries(spec) -> Boundaries:
 
 
 def wall_overlap(positions: np.ndarray, diameters: np.ndarray, box: np.ndarray,
-                 boundaries: Boundaries, tol: float = 0.0) -> tuple[int, int, bool] | None:
+                 boundaries: Boundaries, tol: float = 0.0,
+                 time: float = 0.0) -> tuple[int, int, bool] | None:
     """The first (particle, axis, upper) whose particle reaches through a wall (its centre
-    closer than σ/2 to it, less ``tol`` × σ), or None."""
+    closer than σ/2 to it, less ``tol`` × σ), or None. A moving wall is taken where it is at
+    true time ``time`` (:meth:`WallModel.offset`)."""
     radius = 0.5 * diameters * (1.0 - tol)
     for k in boundaries.axes(positions.shape[1]):
         x = positions[:, k]
-        low = np.flatnonzero(x < radius)
-        high = np.flatnonzero(x > box[k] - radius)
+        low = np.flatnonzero(x < radius + boundaries.wall(k, False).offset(time))
+        high = np.flatnonzero(x > box[k] - radius - boundaries.wall(k, True).offset(time))
         for idx, upper in ((low, False), (high, True)):
             if idx.size:
                 return int(idx[0]), k, upper

@@ -28,11 +28,20 @@ interval) and the search is repeated. This keeps the oracle exact even in dilute
 the next collision is several box lengths of flight away.
 
 Walls (``boundaries``, :mod:`edmd.boundary`; deterministic kinds only: :class:`~edmd.Wall`,
-:class:`~edmd.SawtoothWall`). On a walled axis there are no images (no shift, no minimum image)
-and a particle of radius a meets the walls at x = a and x = L − a; the next wall hit of every
-particle competes with the next pair collision, and a hit sets the normal velocity component by
-the wall's :meth:`~edmd.boundary.WallModel.reflect`. Hits are recorded separately from the
+:class:`~edmd.SawtoothWall`, :class:`~edmd.SinusoidalWall`). On a walled axis there are no
+images (no shift, no minimum image) and a particle of radius a meets the walls at x = a and
+x = L − a; the next wall hit of every particle competes with the next pair collision, and a hit
+sets the normal velocity component by the wall's :meth:`~edmd.boundary.WallModel.reflect`. Hits are recorded separately from the
 collisions (``wall_hits``) with the momentum and energy each wall received.
+
+Sinusoidal walls (:class:`~edmd.SinusoidalWall`) move: the wall is s(t) = A (1 − cos(ω t + φ))
+inside its face. A particle's next hit is found independently of the engine's bounded search:
+its distance from the wall, f(τ) = h + w τ + a τ²/2 − a_i − s(t + τ) (h its inward coordinate,
+w and a its inward velocity and acceleration), is sampled densely (:data:`SINE_SAMPLES` points
+per wall period) up to the next pair collision (at most one period ahead; the particles fly
+a period and look again if nothing happens), the first sample where f turns from positive to
+non-positive is taken and the root refined by bisection. A hit reflects the velocity relative
+to the wall's, v_n' = u − ε_w (v_n − u), u = A ω sin(ω t + φ).
 
 Gravity (``gravity``, d numbers, along walled axes): every particle flies on its parabola
 r + v t + g t²/2; pair collision times are those of the straight relative motion, and a wall
@@ -48,7 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .boundary import as_boundaries
+from .boundary import SinusoidalWall, as_boundaries
 from .errors import InvalidParameterError, SimulationError
 from .restitution import as_model
 from .state import State, wrap
@@ -56,6 +65,8 @@ from .state import State, wrap
 #: Give up (SimulationError) after this many consecutive collision-free horizon steps when only
 #: a collision count was requested: the relative trajectories then never seem to meet.
 MAX_EMPTY_STEPS = 10_000
+#: samples of a particle's distance from a sinusoidal wall per wall period
+SINE_SAMPLES = 4000
 
 
 @dataclass
@@ -142,6 +153,34 @@ def _parabola_hits(c, w, a):
         ok = (roots > 1e-12 * (1 + np.abs(roots))) & rising & np.isfinite(roots)
         out = np.where(ok, roots, np.inf).min(axis=0)
     return np.where(c >= 0, np.where(w > 0, 0.0, out), out)
+
+
+def _sine_hits(h, w, a, radius, wall, t, look):
+    """For each particle (inward coordinate ``h``, inward velocity ``w``, inward acceleration
+    ``a`` at absolute time ``t``, radius ``radius``), the first τ in [0, look] at which it meets
+    the sinusoidal ``wall`` while approaching it, inf if none: dense sampling, then bisection
+    of the first bracket where the distance turns from positive to non-positive."""
+    om, amp, phase = wall.angular_frequency, wall.amplitude, wall.phase
+    steps = int(min(max(math.ceil(look * om / (2 * math.pi) * SINE_SAMPLES), 16), 400_000))
+    taus = np.linspace(0.0, look, steps + 1)
+
+    def gap(tau):
+        return (h[:, None] + w[:, None] * tau + 0.5 * a * tau**2 - radius[:, None]
+                - amp * (1.0 - np.cos(om * (t + tau) + phase)))
+
+    f = gap(taus[None, :])
+    approach = w - amp * om * math.sin(om * t + phase)
+    at_once = (f[:, 0] <= 0.0) & (approach < 0.0)
+    cross = (f[:, :-1] > 0.0) & (f[:, 1:] <= 0.0)
+    has = cross.any(axis=1)
+    first = np.argmax(cross, axis=1)
+    lo, hi = taus[first].copy(), taus[np.minimum(first + 1, steps)].copy()
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        inside = gap(mid[:, None])[:, 0] <= 0.0
+        hi = np.where(inside, mid, hi)
+        lo = np.where(inside, lo, mid)
+    return np.where(at_once, 0.0, np.where(has, hi, np.inf))
 
 
 def run(state: State, restitution=1.0, collisions: int | None = None,
@@ -233,6 +272,12 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         spread = np.where(walled, 0.0, v.max(axis=0) - v.min(axis=0))
         with np.errstate(divide="ignore"):
             horizon = float(np.min(np.where(spread > 0, (box - sigma_max) / spread, np.inf)))
+        # ---- moving walls: look at most one of their periods ahead at a time
+        sines = [bounds.wall(k, bool(u)) for k in np.flatnonzero(walled) for u in (0, 1)]
+        sines = [w for w in sines if isinstance(w, SinusoidalWall)]
+        if sines:
+            horizon = min(horizon, min(2 * math.pi / w.angular_frequency for w in sines))
+            look = min(dt, horizon, math.inf if t_stop is None else t_stop - t)
         # ---- the earliest wall hit (taken if it comes before any collision in the horizon)
         tw, hit = math.inf, None
         for k in np.flatnonzero(walled):
@@ -245,6 +290,11 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
                                     np.inf)
                     t_dn = np.where(v[:, k] < 0, (radius - r_now[:, k]) / v[:, k], np.inf)
             for upper, tt in ((1, t_up), (0, t_dn)):
+                wall = bounds.wall(int(k), bool(upper))
+                if isinstance(wall, SinusoidalWall):
+                    sign = -1.0 if upper else 1.0
+                    h = box[k] - r_now[:, k] if upper else r_now[:, k]
+                    tt = _sine_hits(h, sign * v[:, k], sign * field[k], radius, wall, t, look)
                 tt = np.maximum(tt, 0.0)
                 p_w = int(np.argmin(tt))
                 if tt[p_w] < tw:
@@ -258,7 +308,11 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
             inward = -1.0 if upper else 1.0
             vn = float(v[p_w, k]) * inward
             before = 0.5 * m[p_w] * float(v[p_w] @ v[p_w])
-            out = float(bounds.wall(k, bool(upper)).reflect(vn, float(m[p_w])))
+            wall = bounds.wall(k, bool(upper))
+            if isinstance(wall, SinusoidalWall):
+                out = float(wall.reflect(vn, float(m[p_w]), time=t))
+            else:
+                out = float(wall.reflect(vn, float(m[p_w])))
             v[p_w, k] = out * inward
             wall_impulse[k, upper] += m[p_w] * (out - vn)
             wall_work[k, upper] += 0.5 * m[p_w] * float(v[p_w] @ v[p_w]) - before

@@ -36,16 +36,17 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 8: the arrays of version 7 and the gravity; version 7 added the driving (``Drive``,
-#: the kick clocks), version 6 the walls and the random stream
-CHECKPOINT_VERSION = 8
+#: version 9: the wall parameters have 4 columns (the sinusoidal wall's ε_w, A, ω, φ); version
+#: 8 added the gravity, version 7 the driving (``Drive``, the kick clocks), version 6 the walls
+#: and the random stream
+CHECKPOINT_VERSION = 9
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
-#: walls, version 6 no driving, version 7 no gravity)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8)
+#: walls, version 6 no driving, version 7 no gravity, version 8 two wall parameters)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -130,6 +131,15 @@ def _from_v7(data) -> None:
     params = data.get("kick_params")
     if params is not None and params.shape == (2,):
         data["kick_params"] = np.concatenate([[1.0 if np.any(params) else 0.0], params])
+
+
+def _from_v8(data) -> None:
+    """Turn a version-8 (or converted older) checkpoint into version 9: the wall parameters
+    padded with zeros to their 4 columns (the kinds before the sinusoidal wall used two)."""
+    params = data.get("wall_params")
+    width = _E.WALL_PARAMS
+    if params is not None and params.ndim == 2 and params.shape[1] < width:
+        data["wall_params"] = np.pad(params, ((0, 0), (0, width - params.shape[1])))
 
 
 def _gravity_vector(gravity, dim, boundaries) -> np.ndarray:
@@ -244,8 +254,9 @@ class Simulation:
         A re-sort renames particles inside the engine only: results are unchanged.
     boundaries : the box's boundaries (:class:`edmd.Boundaries` or a dict such as
         ``{"y": edmd.Wall()}``; default: periodic on every axis). Every particle must lie at
-        least its radius inside a wall (``State.random(..., walls="y")`` places them so).
-        Walls need the cell scheme.
+        least its radius inside a wall (``State.random(..., walls="y")`` places them so);
+        a :class:`edmd.SinusoidalWall` is taken where it is at time 0, and the box must hold
+        both walls' excursions (2A each) plus a particle. Walls need the cell scheme.
     gravity : a uniform field g, d numbers (e.g. ``(0, -1)``; default none). Only along axes
         with walls (a floor to stand on); no ``rescale_every``. ``sim.potential_energy`` is
         −Σ m g·r; kinetic plus potential energy changes only in collisions and wall hits.
@@ -275,16 +286,23 @@ class Simulation:
                         driving, gravity)
         walled = bool(self.boundaries.axes(dim))
         if walled:
+            self.boundaries.check_box(state.box, float(state.diameters.max()))
             hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
                                          self.boundaries, tol=1e-9)
             if hit is not None:
                 i, k, upper = hit
+                wall = self.boundaries.wall(k, upper)
+                plane = state.box[k] - wall.offset(0.0) if upper else wall.offset(0.0)
+                where = (f"{plane:g}" if wall.reach == 0 else
+                         f"{plane:g} (where the moving wall is at time 0)")
+                fix = (f"place the particles with State.random(..., walls={'xyz'[k]!r})"
+                       if wall.reach == 0 else
+                       "keep the particles clear of the wall's start (phase = 0 starts it at "
+                       "its face) or make room for them")
                 raise InvalidStateError(
                     f"particle {i} reaches through the {'upper' if upper else 'lower'} wall of "
                     f"axis {'xyz'[k]}: its centre is at {state.positions[i, k]:.6g}, closer than "
-                    f"its radius {0.5 * state.diameters[i]:g} to "
-                    f"{state.box[k] if upper else 0.0:g}; place the particles with "
-                    f"State.random(..., walls={'xyz'[k]!r})")
+                    f"its radius {0.5 * state.diameters[i]:g} to {where}; {fix}")
         dmax = float(state.diameters.max())
         delta = 0.5 * self.shell * dmax
         if self.scheme == "auto":
@@ -746,6 +764,8 @@ class Simulation:
             _from_v6(data)
         if meta["version"] in (2, 3, 4, 5, 6, 7):
             _from_v7(data)
+        if meta["version"] in (2, 3, 4, 5, 6, 7, 8):
+            _from_v8(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):

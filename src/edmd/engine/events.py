@@ -15,6 +15,9 @@ KICK_CODE              a random kick of the particle and a random partner
                        (:mod:`edmd.engine.drive`)
 WALL_CODE − w          hit of wall w of the box (w = 2k lower, 2k + 1 upper wall of axis k;
                        :mod:`edmd.engine.walls`)
+RECHECK_CODE           nothing happens: the particle is only predicted again (a sinusoidal
+                       wall's search that ran out of steps before finding the hit, having
+                       proved there is none until then; :func:`walls.sine_wall_time`)
 NO_EVENT               none (its time is infinite, so it is never popped)
 =====================  ==========================================================
 
@@ -47,6 +50,8 @@ REBUILD_CODE = -100
 WALL_CODE = -200
 #: the particle's kick clock rings
 KICK_CODE = -300
+#: predict the particle again (no change to any state)
+RECHECK_CODE = -400
 
 # kinds, as :func:`kind_of` tells them apart
 COLLISION = 0
@@ -55,6 +60,7 @@ NONE = 2
 REBUILD = 3
 WALL = 4
 KICK = 5
+RECHECK = 6
 
 # what a handler reports to the loop
 NOTHING = 0      # no collision (a stale event, a crossing, a rebuild, a wall hit or a kick)
@@ -96,6 +102,8 @@ def kind_of(code):
         return REBUILD
     if code == KICK_CODE:
         return KICK
+    if code == RECHECK_CODE:
+        return RECHECK
     if code > NO_EVENT:
         return WALL
     return NONE
@@ -185,7 +193,8 @@ def on_crossing(i, code, par, grid, sc):
 @kernel()
 def on_rare(i, code, kind, te, par, grid, nb, ev, sc, model):
     """The handlers of the kinds that are rare in a periodic box of the cell scheme (a list
-    rebuild, a wall hit, a kick: ``kind`` of ``code``), compiled apart from the loop, whose
+    rebuild, a wall hit, a re-check, a kick: ``kind`` of ``code``), compiled apart from the
+    loop, whose
     inlined code stays that of a periodic box (the measurements: benchmarks/RESULTS.md)."""
     if kind == REBUILD:
         sc.ist[REBUILDS] += 1
@@ -194,6 +203,8 @@ def on_rare(i, code, kind, te, par, grid, nb, ev, sc, model):
         if not on_wall(WALL_CODE - code, i, te, par, grid, sc, model.drive.rng):
             sc.ist[STALE] += 1
         return -1, NOTHING
+    if kind == RECHECK:
+        return -1, NOTHING  # the loop re-predicts i; nothing else changes
     return on_kick(i, te, par, ev, sc, model.drive, grid), NOTHING
 
 

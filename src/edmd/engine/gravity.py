@@ -19,6 +19,8 @@ from .jit import kernel
 from .layout import D, V, X
 
 INF = np.inf
+#: the sinusoidal wall's kind (edmd.boundary.KIND_SINUSOIDAL; kept literal, a test checks it)
+SINUSOIDAL = 4
 
 
 @kernel(inline="always", error_model="numpy")
@@ -80,6 +82,22 @@ def wall_time_falling(P, i, box, walls, g, t):
     r = 0.5 * P[i, D]
     for k in range(box.shape[0]):
         if walls.kind[2 * k] == 0:
+            continue
+        if walls.moving and (walls.kind[2 * k] == SINUSOIDAL
+                             or walls.kind[2 * k + 1] == SINUSOIDAL):
+            # a moving wall is met by edmd.engine.walls.sine_walls_time; a plane one here
+            x = P[i, X + k] + g[k] * 0.5 * t * t
+            w = P[i, V + k] + g[k] * t
+            if walls.kind[2 * k + 1] != SINUSOIDAL:
+                tk = first_reach(x, w, g[k], box[k] - r)
+                if tk < best:
+                    best = tk
+                    wall = 2 * k + 1
+            if walls.kind[2 * k] != SINUSOIDAL:
+                tk = first_reach(-x, -w, -g[k], -r)
+                if tk < best:
+                    best = tk
+                    wall = 2 * k
             continue
         tk, up = first_of_planes(P, i, k, g, t, box[k] - r, r)
         if tk < best:

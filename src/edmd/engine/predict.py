@@ -8,7 +8,8 @@ import numpy as np
 
 from .cells import crossing_time
 from .drive import driven
-from .events import KICK_CODE, REBUILD_CODE, crossing_code, listed, wall_code
+from .events import (KICK_CODE, REBUILD_CODE, RECHECK_CODE, crossing_code, listed,
+                     wall_code)
 from .geometry import collision_time
 from .gravity import crossing_time_falling, wall_time_falling
 from .jit import kernel
@@ -16,7 +17,7 @@ from .layout import D, T, V, X
 from .neighbours import predict_listed
 from .prefetch import prefetch
 from .state import set_event
-from .walls import wall_time, walled
+from .walls import sine_walls_time, wall_time, walled
 
 INF = np.inf
 
@@ -110,7 +111,7 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
 @kernel(inline="always", error_model="numpy")
 def predict(i, t, particles, grid, events):
     """The time of the earliest event of particle i after time t (a collision, a cell crossing,
-    a hit of a box wall or a random kick); its partner code and the
+    a hit of a box wall, a re-check of a moving wall or a random kick); its partner code and the
     partner's collision counter go to ``events.partner[i]``, ``events.stamp[i]`` (the time
     itself lives only in the event calendar).
 
@@ -150,6 +151,11 @@ def predict(i, t, particles, grid, events):
         if tw < best:
             best = tw
             partner = wall_code(w)
+        if grid.walls.moving:
+            tw, w, hit = sine_walls_time(P, i, grid.box, grid.walls, grid.gravity, t, best)
+            if tw < best:
+                best = tw
+                partner = wall_code(w) if hit else RECHECK_CODE
     if driven(events):
         tk = events.kick_at[i] - t
         if tk < best:

@@ -47,6 +47,10 @@ T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(len
  REBUILDS) = range(len(COUNTS))
 
 
+#: parameters per wall (edmd.boundary.N_WALL_PARAMS; a test checks they agree)
+WALL_PARAMS = 4
+
+
 class Particles(NamedTuple):
     """Per-particle arrays, in engine order (engine particle k is the user's ``order[k]``)."""
 
@@ -82,10 +86,14 @@ class Walls(NamedTuple):
     2k + 1 (upper) of axis k; in a fully periodic box the arrays have no rows."""
 
     kind: np.ndarray     # (2d,) int64 wall kind (0 on periodic axes)
-    params: np.ndarray   # (2d, 2) float64 the wall's parameters (edmd.boundary)
+    params: np.ndarray   # (2d, WALL_PARAMS) float64 the wall's parameters, zero-padded
+                         # (edmd.boundary: ε_w; T_w; ε_w, V; ε_w, A, ω, φ)
     impulse: np.ndarray  # (2d,) float64 normal momentum taken up (true units)
     work: np.ndarray     # (2d,) float64 kinetic energy put in (true units; < 0: taken out)
     hits: np.ndarray     # (2d,) int64 particles that hit the wall
+    clock: np.ndarray    # the Scalars' fs (the same array, not stored twice): a moving wall's
+                         # phase follows the true time base + S t
+    moving: bool         # (derived) some wall is sinusoidal: the kernels' test for it
 
 
 class Neighbours(NamedTuple):
@@ -189,7 +197,7 @@ FIELDS = (
     Field("prv", Grid, INDEX, ("n",), fill=-1),
     Field("gravity", Grid, np.float64, ("dim",)),
     Field("wall_kind", Walls, np.int64, ("walls",)),
-    Field("wall_params", Walls, np.float64, ("walls", 2)),
+    Field("wall_params", Walls, np.float64, ("walls", WALL_PARAMS)),
     Field("wall_impulse", Walls, np.float64, ("walls",)),
     Field("wall_work", Walls, np.float64, ("walls",)),
     Field("wall_hits", Walls, np.int64, ("walls",)),
@@ -299,7 +307,7 @@ def groups(arrays: dict, skin: float, kind: int, delta: float):
         return [arrays[f.name] for f in FIELDS if f.group is group]
 
     nb = Neighbours(*members(Neighbours), delta)
-    walls = Walls(*members(Walls))
+    walls = Walls(*members(Walls), arrays["fs"], bool(np.any(arrays["wall_kind"] == 4)))
     grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]),
                 float(np.sqrt(np.sum(arrays["gravity"] ** 2))), walls)
     return (Particles(*members(Particles)), grid, nb,

@@ -55,7 +55,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
-from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, WALL_CODE
+from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, RECHECK_CODE, WALL_CODE
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
                     T_NOW, TRUE_NOW, shape_of, sizes)
@@ -341,6 +341,9 @@ def _events(a, n, dim):
         if walls.size:
             ok |= np.isin(evp, WALL_CODE - walls)
             what += f", a box wall code {(WALL_CODE - walls).tolist()}"
+        if np.any(a["wall_kind"] == 4):
+            ok |= evp == RECHECK_CODE
+            what += f", a re-check ({RECHECK_CODE})"
         if a["kick_at"].shape[0]:
             ok |= evp == KICK_CODE
             what += f", a kick ({KICK_CODE})"
@@ -463,7 +466,7 @@ def _walls(a, n, dim):
     kind, params = a["wall_kind"], a["wall_params"]
     if kind.shape[0] == 0:
         return None
-    p = (_range("wall_kind", kind, 0, 4) or _finite("wall_params", params)
+    p = (_range("wall_kind", kind, 0, 5) or _finite("wall_params", params)
          or _finite("wall_impulse", a["wall_impulse"]) or _finite("wall_work", a["wall_work"]))
     if p:
         return p
@@ -471,8 +474,9 @@ def _walls(a, n, dim):
         return (f"array 'wall_kind' = {kind.tolist()}: an axis has walls at both ends or at "
                 "neither, and a box with wall arrays has at least one walled axis")
     for w in np.flatnonzero(kind):
-        first, second = params[w]
-        good = {1: 0 <= first <= 1, 2: first > 0, 3: 0 <= first <= 1 and second > 0}[int(kind[w])]
+        first, second = params[w, 0], params[w, 1]
+        good = {1: 0 <= first <= 1, 2: first > 0, 3: 0 <= first <= 1 and second > 0,
+                4: 0 <= first <= 1 and second >= 0 and params[w, 2] > 0}[int(kind[w])]
         if not good:
             return (f"array 'wall_params'[{w}] = {params[w].tolist()} is not valid for a wall of "
                     f"kind {kind[w]} (edmd.boundary)")

@@ -417,12 +417,33 @@ class SawtoothWallTable(BaseModel):
     restitution: float = Field(1.0, ge=0, le=1, description="normal restitution ε_w in [0, 1]")
 
 
+class SinusoidalWallTable(BaseModel):
+    """A wall vibrating along its normal: A (1 − cos(ω t + φ)) inside its face
+    (edmd.SinusoidalWall)."""
+
+    model_config = _STRICT
+    kind: Literal["sinusoidal"]
+    amplitude: float = Field(ge=0, allow_inf_nan=False,
+                             description="amplitude A (length): the wall moves between its face "
+                                         "and 2A inside it; the box must hold both walls' 2A "
+                                         "plus a particle")
+    angular_frequency: float = Field(gt=0, allow_inf_nan=False,
+                                     description="angular frequency ω in radians per time unit "
+                                                 "(period 2π/ω); the peak wall speed is A ω")
+    restitution: float = Field(1.0, ge=0, le=1,
+                               description="normal restitution ε_w in [0, 1] (of the velocity "
+                                           "relative to the wall)")
+    phase: float = Field(0.0, allow_inf_nan=False,
+                         description="phase φ in radians (0: the wall starts at its face, at rest)")
+
+
 OneWall = Annotated[
     Union[
         Annotated[Literal["wall"], Tag("[string]")],
         Annotated[PlainWall, Tag("[wall]")],
         Annotated[ThermalWallTable, Tag("[thermal]")],
         Annotated[SawtoothWallTable, Tag("[sawtooth]")],
+        Annotated[SinusoidalWallTable, Tag("[sinusoidal]")],
     ],
     Discriminator(_tag_by("kind")),
 ]
@@ -452,6 +473,7 @@ AxisBoundary = Annotated[
         Annotated[PlainWall, Tag("[wall]")],
         Annotated[ThermalWallTable, Tag("[thermal]")],
         Annotated[SawtoothWallTable, Tag("[sawtooth]")],
+        Annotated[SinusoidalWallTable, Tag("[sinusoidal]")],
         Annotated[WallPair, Tag("[pair]")],
     ],
     Discriminator(_axis_tag),
@@ -459,7 +481,8 @@ AxisBoundary = Annotated[
 
 _AXIS_HELP = ('"periodic", "wall" (elastic walls at both ends), a wall table for both ends '
               '({ kind = "wall", restitution }, { kind = "thermal", temperature } or '
-              '{ kind = "sawtooth", speed, restitution }) or { lower = {...}, upper = {...} }')
+              '{ kind = "sawtooth", speed, restitution } or { kind = "sinusoidal", amplitude, '
+              'angular_frequency, restitution, phase }) or { lower = {...}, upper = {...} }')
 
 
 class BoundaryConfig(BaseModel):
@@ -606,6 +629,7 @@ class Config(BaseModel):
         if self.system.dim == 2 and self.boundary.z != "periodic":
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")
+        self._check_wall_reach()
         c = self.run.collisions_per_particle
         if c is not None and c * self.system.n / 2 > MAX_COLLISIONS:
             raise _conflict("run.collisions_per_particle",
@@ -613,11 +637,28 @@ class Config(BaseModel):
                             f"than the {MAX_COLLISIONS} pair collisions a run can count")
         return self
 
+    def _check_wall_reach(self):
+        """With the box given, its walled axes must hold both walls' excursions (twice each
+        sinusoidal amplitude); the run itself also checks the particles' room."""
+        box, dim = self.system.box, self.system.dim
+        if box is None:
+            return
+        lengths = box if isinstance(box, list) else [box] * dim
+        b = self.boundary.boundaries()
+        for k in b.axes(dim):
+            low, high = b.wall(k, False).reach, b.wall(k, True).reach
+            if low + high >= lengths[k]:
+                raise _conflict(f"boundary.{'xyz'[k]}",
+                                f"the walls of axis {'xyz'[k]} come {low:g} and {high:g} into "
+                                f"the box (twice each amplitude), more than its length "
+                                f"{lengths[k]:g}: use a smaller amplitude or a longer box")
+
 
 _TAGGED = {
     "[uniform]": UniformDiameters, "[bidisperse]": BidisperseDiameters,
     "[constant]": ConstantModel, "[tc]": TCModel, "[viscoelastic]": ViscoelasticModel,
     "[wall]": PlainWall, "[thermal]": ThermalWallTable, "[sawtooth]": SawtoothWallTable,
+    "[sinusoidal]": SinusoidalWallTable,
     "[pair]": WallPair, "[white_noise]": WhiteNoiseTable, "[andersen]": AndersenTable,
 }
 _UNION_TAGS = {
@@ -625,8 +666,8 @@ _UNION_TAGS = {
     ("system", "masses"): ("distribution", []),
     ("model", "restitution"): ("model", ["constant", "tc", "viscoelastic"]),
     ("model", "driving"): ("kind", ["white_noise", "andersen"]),
-    **{("boundary", a): ("kind", ["wall", "thermal", "sawtooth"]) for a in "xyz"},
-    **{("boundary", a, end): ("kind", ["wall", "thermal", "sawtooth"])
+    **{("boundary", a): ("kind", ["wall", "thermal", "sawtooth", "sinusoidal"]) for a in "xyz"},
+    **{("boundary", a, end): ("kind", ["wall", "thermal", "sawtooth", "sinusoidal"])
        for a in "xyz" for end in ("lower", "upper")},
 }
 
@@ -740,8 +781,9 @@ def _message(err: dict, path: tuple, suggest: bool = True) -> tuple[tuple, str]:
         if tuple(path) == ("system", "masses") and isinstance(inp, str):
             return key, f'expected a positive number or "volume", got {_show(inp)}'
         if tuple(path[:1]) == ("boundary",):
-            return key, ('expected "wall" or a wall table { kind = "wall", "thermal" or '
-                         f'"sawtooth", ... }}, got {_show(inp)} ({_toml_type(inp)})')
+            return key, ('expected "wall" or a wall table { kind = "wall", "thermal", '
+                         f'"sawtooth" or "sinusoidal", ... }}, got {_show(inp)} '
+                         f'({_toml_type(inp)})')
         return key, f"expected a number or a table, got {_show(inp)} ({_toml_type(inp)})"
     if typ in _TYPE_WORDS:
         want = _TYPE_WORDS[typ]
