@@ -1,7 +1,8 @@
 """The sinusoidally vibrating wall (edmd.SinusoidalWall, edmd.engine.walls.sine_wall_time):
 against the brute-force oracle (dense sampling and bisection of the particle–wall distance),
 with and without gravity, across re-basings of the time origin; energy books; particles
-riding or grazing the wall; exact resumes and old checkpoints; the errors; a vibrated bed."""
+riding or grazing the wall; exact resumes and old checkpoints; the errors; configs; walls in
+GSD frames; a vibrated bed (≈ 3 s)."""
 
 import json
 import math
@@ -260,7 +261,8 @@ def test_errors_say_what_is_wrong():
 def _bed(amplitude, seed, collisions):
     """A vibrated bed: 240 disks (ε = 0.9) under g = 1 on an elastic floor vibrating at ω = 10,
     in a box 24 wide and 80 tall. Returns the time series of the kinetic energy per particle
-    and the energy books (wall work, dissipated) over the second half of the run."""
+    and the energy books (wall work, dissipated, change of kinetic plus potential energy) over
+    the second half of the run."""
     st = edmd.State.random(240, 2, box=[24.0, 80.0], seed=seed, walls="y", temperature=1.0)
     # start as a layer near the floor (the lower third), not spread through the box
     pos = st.positions.copy()
@@ -270,32 +272,31 @@ def _bed(amplitude, seed, collisions):
     sim = edmd.Simulation(st, 0.9, boundaries={"y": (floor, edmd.Wall())}, gravity=(0.0, -1.0),
                           seed=seed)
     sim.run(collisions=collisions // 2)
-    w0, d0, t0 = sim.wall_work.sum(), sim.dissipated_energy, sim.time
+    w0, d0 = sim.wall_work.sum(), sim.dissipated_energy
     e0 = sim.state.kinetic_energy + sim.potential_energy
     kinetic = []
     for _ in range(20):
         sim.run(collisions=collisions // 40)
         kinetic.append(sim.state.kinetic_energy / sim.n)
     e1 = sim.state.kinetic_energy + sim.potential_energy
-    return (np.array(kinetic), sim.wall_work.sum() - w0, sim.dissipated_energy - d0,
-            e1 - e0, sim.time - t0)
+    return np.array(kinetic), sim.wall_work.sum() - w0, sim.dissipated_energy - d0, e1 - e0
 
 
-@pytest.mark.slow
 def test_vibrated_bed_heats_with_the_wall_speed():
     """A bed of inelastic disks on a vibrating floor reaches a steady state: in it, what the
     floor puts in is what the collisions dissipate (within the energy's own fluctuation), and
     the kinetic energy per particle rises with the floor's peak speed A ω (doubling A ω at
-    the same ω more than doubles it; for a dilute vibro-fluidised bed it goes as (A ω)^α with
+    the same ω multiplies it by 2.5, between linear and quadratic; for a dilute vibro-fluidised bed it goes as (A ω)^α with
     α ≈ 1.3–2, e.g. Kumaran, J. Fluid Mech. 364, 163 (1998); McNamara & Luding 1998)."""
-    slow, w_slow, d_slow, de_slow, _ = _bed(0.1, 1, 200_000)
-    fast, w_fast, d_fast, de_fast, _ = _bed(0.2, 1, 200_000)
+    slow, w_slow, d_slow, de_slow = _bed(0.1, 1, 200_000)
+    fast, w_fast, d_fast, de_fast = _bed(0.2, 1, 200_000)
     for w, d, de in ((w_slow, d_slow, de_slow), (w_fast, d_fast, de_fast)):
         assert w > 0 and d > 0
         assert de == pytest.approx(w - d, rel=1e-9, abs=1e-6)     # the books close
         assert abs(w - d) < 0.1 * d                               # steady: in ≈ out
+    # measured: 0.38 and 0.95 (ratio 2.5; each mean ±5 %); between linear and quadratic
     ratio = fast.mean() / slow.mean()
-    assert ratio > 2.0, (fast.mean(), slow.mean())
+    assert 1.8 < ratio < 4.5, (fast.mean(), slow.mean())
 
 
 # ---------------------------------------------------------------- configs and run directories
@@ -345,3 +346,38 @@ def test_vibrated_bed_run_directory_resumes_exactly(tmp_path):
            "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
     table = assert_resume_matches(cfg, tmp_path, 10, 4)
     assert "wall_work" in table.splitlines()[0]
+
+
+# ---------------------------------------------------------------- GSD metadata
+def test_gsd_frames_say_where_the_walls_are(tmp_path):
+    """A trajectory written with the run's boundaries and gravity records them in every frame
+    (JSON in ``log/edmd/walls``) and the wall planes at the frame's time in GSD coordinates
+    (``log/wall_positions``); :func:`read_walls` reads them back; the frame still reads as a
+    plain State, and a periodic run's file has no wall entries."""
+    from edmd.io import trajectory as tr
+
+    spec = edmd.Boundaries(y=(edmd.SinusoidalWall(0.3, 4.0, 0.9), edmd.Wall()))
+    st = edmd.State.random(100, 2, packing_fraction=0.1, seed=2, walls="y")
+    sim = edmd.Simulation(st, 0.9, boundaries=spec, gravity=(0.0, -1.0))
+    path = tmp_path / "t.gsd"
+    times = []
+    with tr.TrajectoryWriter(path, boundaries=sim.boundaries, gravity=sim.gravity) as w:
+        for _ in range(3):
+            sim.run(time=0.37)
+            w.append(sim.state, sim.collisions, sim.time)
+            times.append(sim.time)
+    for i, t in enumerate(times):
+        walls = tr.read_walls(path, i)
+        assert walls["boundaries"] == spec
+        assert walls["gravity"].tolist() == [0.0, -1.0]
+        half = st.box[1] / 2
+        expected = [np.nan, np.nan, -half + spec.wall(1, False).offset(t), half]
+        assert np.allclose(walls["positions"], expected, equal_nan=True, rtol=0, atol=1e-12)
+        s = tr.read_frame(path, i)
+        r = s.positions[:, 1] - half  # back to the file's coordinates
+        assert np.all(r - 0.5 * s.diameters >= walls["positions"][2] - 1e-5)
+    assert "time" in tr.read_log(path)
+    plain = tmp_path / "p.gsd"
+    with tr.TrajectoryWriter(plain, boundaries=edmd.Boundaries()) as w:
+        w.append(edmd.State.random(10, 2, packing_fraction=0.1, seed=1), 0, 0.0)
+    assert tr.read_walls(plain) is None

@@ -13,6 +13,14 @@ Conventions of the files written here:
   ``"A"`` when there are more than 26).
 - ``log/time``, ``log/collisions``, ``log/collisions_per_particle``, ``log/temperature``,
   ``log/kinetic_energy`` scalars (one-element arrays), plus any scalars the caller passes.
+- Walls and gravity (a :class:`TrajectoryWriter` given ``boundaries=`` / ``gravity=``): every
+  frame has ``log/edmd/walls``, the JSON text (UTF-8 bytes, a uint8 array) of
+  ``{"boundaries": Boundaries.to_dict(), "gravity": [g_1, ...] or null}``, and
+  ``log/wall_positions``, float64 (2d,): where each wall plane is at the frame's time, in the
+  file's coordinates [−L/2, L/2) (w = 2k the lower, 2k + 1 the upper wall of axis k; NaN on
+  periodic axes; a sinusoidal wall moves). A particle's centre stays its radius away from a
+  wall plane. :func:`read_walls` reads them back. Readers that know nothing of them (OVITO,
+  freud) see two more log arrays.
 - Floats are stored in single precision by default, as HOOMD and most readers expect
   (``precision="double"`` keeps float64, for readers that support it). Exact restarts use
   checkpoints, never trajectories.
@@ -31,7 +39,13 @@ from ..state import State
 from .files import _umask_mode
 
 __all__ = ["TrajectoryWriter", "TrajectoryError", "state_to_frame", "frame_to_state",
-           "read_frame", "frame_count", "read_log", "truncate_frames"]
+           "read_frame", "frame_count", "read_log", "read_walls", "truncate_frames",
+           "walls_log"]
+
+#: the log entry holding the walls and gravity as JSON bytes
+WALLS_KEY = "edmd/walls"
+#: the log entry holding the wall planes' positions at the frame's time
+WALL_POSITIONS_KEY = "wall_positions"
 
 
 class TrajectoryError(EdmdError, ValueError):
@@ -54,11 +68,32 @@ def _types(diameters, masses):
     return list(string.ascii_uppercase[: len(uniq)]), inverse.reshape(-1).astype(np.uint32)
 
 
+def walls_log(boundaries, gravity, box, time: float | None) -> dict:
+    """The log entries that say where the walls are (see the module docstring): the JSON of
+    ``boundaries`` (an :class:`edmd.Boundaries`) and ``gravity`` (d numbers or None), and the
+    wall planes at true time ``time`` (None: 0) in GSD coordinates."""
+    import json
+
+    box = np.asarray(box, np.float64)
+    dim = box.shape[0]
+    g = None if gravity is None or not np.any(gravity) else [float(x) for x in gravity]
+    text = json.dumps({"boundaries": boundaries.to_dict(), "gravity": g})
+    planes = np.full(2 * dim, np.nan)
+    t = 0.0 if time is None else float(time)
+    for k in boundaries.axes(dim):
+        planes[2 * k] = -box[k] / 2.0 + boundaries.wall(k, False).offset(t)
+        planes[2 * k + 1] = box[k] / 2.0 - boundaries.wall(k, True).offset(t)
+    return {WALLS_KEY: np.frombuffer(text.encode(), np.uint8).copy(),
+            WALL_POSITIONS_KEY: planes}
+
+
 def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
-                   log: dict | None = None, precision: str = "single"):
+                   log: dict | None = None, precision: str = "single", boundaries=None,
+                   gravity=None):
     """A ``gsd.hoomd.Frame`` of ``state`` (positions shifted to [−L/2, L/2), 2D padded with
     z = 0 and Lz = 0). ``collisions`` becomes ``configuration.step``; ``time`` and the
-    ``log`` scalars go to ``log/<name>``."""
+    ``log`` scalars go to ``log/<name>``; with ``boundaries`` (and ``gravity``) the walls'
+    entries (:func:`walls_log`) too."""
     hoomd = _gsd()
     ftype = np.float64 if precision == "double" else np.float32
     n, dim = state.n, state.dim
@@ -97,9 +132,13 @@ def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
     if time is not None:
         scalars["time"] = float(time)
     scalars.update(log or {})
+    if boundaries is not None:
+        scalars.update(walls_log(boundaries, gravity, box, time))
     for k, v in scalars.items():
         arr = np.asarray(v)
-        if arr.dtype.kind in "iub":
+        if k == WALLS_KEY:
+            pass  # the JSON bytes stay uint8
+        elif arr.dtype.kind in "iub":
             arr = arr.astype(np.int64)
         elif arr.dtype.kind == "f":
             arr = arr.astype(np.float64)
@@ -169,6 +208,35 @@ def read_log(path) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+def read_walls(path, i: int = -1) -> dict | None:
+    """Where the walls of frame ``i`` of the GSD file at ``path`` are: ``{"boundaries":
+    edmd.Boundaries, "gravity": (d,) array or None, "positions": (2d,) wall planes in the
+    file's coordinates [−L/2, L/2) at the frame's time (NaN on periodic axes)}``; None for a
+    file written without them (a periodic run, or an older edmd)."""
+    import json
+
+    from ..boundary import Boundaries
+
+    with _open_read(path) as traj:
+        n = len(traj)
+        if not -n <= i < n:
+            raise TrajectoryError(f"{os.fspath(path)} has {n} frames; there is no frame {i}")
+        log = traj[i].log
+        if WALLS_KEY not in log:
+            return None
+        try:
+            meta = json.loads(bytes(np.asarray(log[WALLS_KEY], np.uint8)).decode())
+            boundaries = Boundaries.from_dict(meta["boundaries"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise TrajectoryError(f"{os.fspath(path)}: the walls recorded in frame {i} are "
+                                  f"corrupt: {exc}") from None
+        g = meta.get("gravity")
+        positions = log.get(WALL_POSITIONS_KEY)
+        return {"boundaries": boundaries,
+                "gravity": None if g is None else np.asarray(g, np.float64),
+                "positions": None if positions is None else np.asarray(positions, np.float64)}
+
+
 def _mode_of(path: str) -> int:
     """The permission bits a trajectory at ``path`` should have: those of the file already
     there (the user may have chosen them), else the ordinary ``0666 & ~umask`` that every other
@@ -210,10 +278,13 @@ class TrajectoryWriter:
 
     ``mode="w"`` creates (or overwrites) the file, ``"a"`` appends to an existing one (a resumed
     run; it is created if missing). ``precision`` is ``"single"`` (default) or ``"double"``.
-    Use as a context manager or call :meth:`close`.
+    ``boundaries`` (an :class:`edmd.Boundaries`, e.g. ``sim.boundaries``) and ``gravity``
+    (``sim.gravity``) go into every frame's log when the box has walls (:func:`walls_log`,
+    :func:`read_walls`). Use as a context manager or call :meth:`close`.
     """
 
-    def __init__(self, path, mode: str = "w", precision: str = "single"):
+    def __init__(self, path, mode: str = "w", precision: str = "single", boundaries=None,
+                 gravity=None):
         if mode not in ("w", "a", "x"):
             raise ValueError(f"mode must be 'w', 'a' or 'x', got {mode!r}")
         if precision not in ("single", "double"):
@@ -221,6 +292,9 @@ class TrajectoryWriter:
         hoomd = _gsd()
         self.path = os.fspath(path)
         self.precision = precision
+        walled = boundaries is not None and not boundaries.periodic_everywhere
+        self.boundaries = boundaries if walled else None
+        self.gravity = None if gravity is None else np.asarray(gravity, np.float64)
         kw = {"precision": "double"} if precision == "double" else {}
         perm = _mode_of(self.path)
         try:
@@ -233,7 +307,8 @@ class TrajectoryWriter:
     def append(self, state: State, collisions: int = 0, time: float | None = None,
                log: dict | None = None) -> None:
         """Write one frame: ``state`` at pair-collision count ``collisions`` and ``time``."""
-        self._traj.append(state_to_frame(state, collisions, time, log, self.precision))
+        self._traj.append(state_to_frame(state, collisions, time, log, self.precision,
+                                         self.boundaries, self.gravity))
 
     def last_step(self) -> int | None:
         """``configuration.step`` of the last frame (None if the file is empty)."""
