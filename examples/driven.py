@@ -1,10 +1,12 @@
 """Beyond the periodic box: a gas between a hot and a cold wall, a vibrated bed under gravity,
 and a granular gas heated by white noise against kinetic theory.
 
-Usage:  python examples/driven.py OUTDIR [--quick]
+Usage:  python examples/driven.py OUTDIR [--quick] [--wall sawtooth|sinusoidal]
 
 Writes walls_profiles.png, vibrated_bed.png and white_noise.png into OUTDIR and prints the
-numbers they show (about a minute on one core; --quick in a few seconds).
+numbers they show (about a minute on one core; --quick in a few seconds). ``--wall
+sinusoidal`` vibrates the bed's floor for real (amplitude 0.3, ω = 10: the same peak speed 3
+as the default sawtooth floor, Γ = A ω² / g = 30).
 """
 
 import os
@@ -26,6 +28,9 @@ out = sys.argv[1] if len(sys.argv) > 1 else "driven-figures"
 quick = "--quick" in sys.argv
 os.makedirs(out, exist_ok=True)
 scale = 0.2 if quick else 1.0
+wall_kind = sys.argv[sys.argv.index("--wall") + 1] if "--wall" in sys.argv else "sawtooth"
+if wall_kind not in ("sawtooth", "sinusoidal"):
+    sys.exit(f"--wall must be sawtooth or sinusoidal, got {wall_kind!r}")
 
 
 def sample(sim, count, **run):
@@ -50,10 +55,11 @@ fig.savefig(os.path.join(out, "walls_profiles.png"), dpi=120)
 print("heat conduction: T from", f"{p.temperature[0]:.3f} to {p.temperature[-1]:.3f};",
       "wall pressures", np.round(sim.wall_impulse[1] / sim.time / st.box[0], 4))
 
-# 2. A vibrated bed: inelastic disks on a sawtooth floor under gravity.
+# 2. A vibrated bed: inelastic disks on a sawtooth (or sinusoidal) floor under gravity.
 st = edmd.State.random(1000, 2, box=[60.0, 120.0], seed=2, walls="y")
-bed = edmd.Simulation(st, edmd.TC(0.9, 1e-4),
-                      boundaries={"y": (edmd.SawtoothWall(speed=3.0), edmd.Wall())},
+floor = (edmd.SawtoothWall(speed=3.0) if wall_kind == "sawtooth" else
+         edmd.SinusoidalWall(amplitude=0.3, angular_frequency=10.0))
+bed = edmd.Simulation(st, edmd.TC(0.9, 1e-4), boundaries={"y": (floor, edmd.Wall())},
                       gravity=(0.0, -1.0))
 bed.run(time=200 * scale)
 p = profiles(sample(bed, 40, time=2.0 * scale), axis="y", bins=24)
@@ -62,7 +68,7 @@ draw_snapshot(bed.state, ax[0], "speed", title="vibrated bed, last frame", walls
 p.plot(ax[1])
 fig.savefig(os.path.join(out, "vibrated_bed.png"), dpi=120)
 injected, lost = bed.wall_work.sum(), bed.dissipated_energy
-print(f"vibrated bed: floor put in {injected:.4g}, collisions lost {lost:.4g}, "
+print(f"vibrated bed ({wall_kind} floor): floor put in {injected:.4g}, collisions lost {lost:.4g}, "
       f"centre of mass at y = {bed.state.positions[:, 1].mean():.3g}")
 
 # 3. White-noise heating: the steady temperature against kinetic theory, at several ε.
