@@ -123,7 +123,7 @@ def _lone_particles(heights, vy, box=(10.0, 10.0)):
     return edmd.State(pos, vel, np.array(box))
 
 
-def test_a_particle_riding_the_wall_does_not_stall():
+def test_a_particle_riding_the_wall_does_not_stall(tmp_path):
     """Γ = A ω² / g < 1 and an inelastic floor: a particle put on it at rest bounces ever lower
     and ends up riding it (a chattering sequence that would take infinitely many hits in a
     finite time). The run goes on: a contact closing slower than the wall accelerates is hit
@@ -139,6 +139,8 @@ def test_a_particle_riding_the_wall_does_not_stall():
     # riding: it moves with the wall, just clear of it
     assert sim.velocities[0, 1] == pytest.approx(wall.velocity(sim.time), abs=1e-3)
     assert sim.state.positions[0, 1] - 0.5 - wall.offset(sim.time) < 1e-6
+    sim.save(tmp_path / "r.npz")  # the checkpoint check accepts the rider
+    edmd.Simulation.load(tmp_path / "r.npz").run(time=0.1)
 
 
 def test_grazing_particles_do_not_hang():
@@ -381,3 +383,24 @@ def test_gsd_frames_say_where_the_walls_are(tmp_path):
     with tr.TrajectoryWriter(plain, boundaries=edmd.Boundaries()) as w:
         w.append(edmd.State.random(10, 2, packing_fraction=0.1, seed=1), 0, 0.0)
     assert tr.read_walls(plain) is None
+
+
+def test_a_checkpoint_with_a_particle_behind_the_moving_wall_is_refused(tmp_path):
+    """The checkpoint check knows where a moving wall is now: a particle moved behind it (but
+    still inside the box's face) is reported; the untouched file loads."""
+    from edmd.engine.layout import T, V, X
+
+    wall = edmd.SinusoidalWall(0.4, 2.0, 1.0)
+    st = edmd.State.random(100, 2, packing_fraction=0.1, seed=3, walls="y")
+    sim = edmd.Simulation(st, boundaries={"y": (wall, edmd.Wall())})
+    sim.run(time=math.pi / 2.0)  # half a period: the wall is 2A = 0.8 inside its face
+    sim.save(tmp_path / "c.npz")
+    edmd.Simulation.load(tmp_path / "c.npz")
+    with np.load(tmp_path / "c.npz") as z:
+        data = {k: z[k] for k in z.files}
+    P, now = data["P"], data["fs"][engine_state.T_NOW]
+    i = int(np.argmin(P[:, X + 1] + P[:, V + 1] * (now - P[:, T])))
+    P[i, X + 1], P[i, V + 1], P[i, T] = 0.5 + 0.2, 0.0, now   # 0.2 inside the face
+    np.savez(tmp_path / "behind.npz", **data)
+    with pytest.raises(edmd.CheckpointError, match="behind the moving wall"):
+        edmd.Simulation.load(tmp_path / "behind.npz")

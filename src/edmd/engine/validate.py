@@ -32,9 +32,10 @@ The invariants, by group (see the modules named):
 * Model: finite parameters.
 * Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
-  particle's centre at least its radius inside a wall; the collision counts then sum to twice
-  the collisions plus the wall hits (a hit renews the particle's stamp) plus the particles
-  kicked (two per white-noise kick, one per Andersen redraw).
+  particle's centre at least its radius inside a wall (a moving one where it is now); the
+  collision counts then sum to twice the collisions plus the wall hits (a hit renews the
+  particle's stamp) plus the particles kicked (two per white-noise kick, one per Andersen
+  redraw); a re-check code only with a moving wall.
 * Gravity (:mod:`~edmd.engine.gravity`): finite, along walled axes only, velocity scale 1;
   positions are checked in the lab (records are in the falling frame).
 * Drive (:mod:`~edmd.engine.drive`): without kick clocks, zero parameters and kicks; with them,
@@ -56,6 +57,7 @@ from numba import njit
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
 from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, RECHECK_CODE, WALL_CODE
+from .walls import KIND_SINUSOIDAL, SINE_MIN_STEP
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
                     T_NOW, TRUE_NOW, shape_of, sizes)
@@ -341,7 +343,7 @@ def _events(a, n, dim):
         if walls.size:
             ok |= np.isin(evp, WALL_CODE - walls)
             what += f", a box wall code {(WALL_CODE - walls).tolist()}"
-        if np.any(a["wall_kind"] == 4):
+        if np.any(a["wall_kind"] == KIND_SINUSOIDAL):
             ok |= evp == RECHECK_CODE
             what += f", a re-check ({RECHECK_CODE})"
         if a["kick_at"].shape[0]:
@@ -494,6 +496,28 @@ def _walls(a, n, dim):
             i = _at(out)
             return (f"particle {i} reaches through a wall of axis {k}: its centre is at {x[i]}, "
                     f"closer than its radius {r[i]} to 0 or {box[k]}")
+    return _behind_moving_walls(a, kind, params, x_of=lambda k: (
+        P[:, X + k] + P[:, V + k] * dt + 0.5 * a["gravity"][k] * now * now))
+
+
+def _behind_moving_walls(a, kind, params, x_of):
+    """A message if a particle's centre is closer than its radius to a sinusoidal wall where
+    that wall is now (A (1 − cos θ) inside its face, θ at the true time base + S t), beyond
+    round-off and the least search step's overlap M δ²/2 (:data:`walls.SINE_MIN_STEP`)."""
+    fs, box, r = a["fs"], a["box"], 0.5 * a["P"][:, D]
+    true_now = fs[BASE] + fs[SCALE] * fs[T_NOW]
+    for w in np.flatnonzero(kind == KIND_SINUSOIDAL):
+        k = w // 2
+        amp, om = params[w, 1], params[w, 2] * fs[SCALE]
+        s = amp * (1.0 - np.cos(params[w, 2] * true_now + params[w, 3]))
+        step = SINE_MIN_STEP * 2.0 * np.pi / om
+        slack = _ROUND * (1.0 + box[k]) + (amp * om * om + abs(a["gravity"][k])) * step * step
+        x = x_of(k)
+        behind = (x < r + s - slack) if w % 2 == 0 else (x > box[k] - r - s + slack)
+        if behind.any():
+            i = _at(behind)
+            return (f"particle {i} is behind the moving wall {w} of axis {k}: its centre is at "
+                    f"{x[i]}, the wall {s} inside its face, closer than the radius {r[i]}")
     return None
 
 
