@@ -44,7 +44,10 @@ its distance from the face at (absolute, true) time t is
 u(t) = A ω sin(ω t + φ). With the default φ = 0 the wall starts at its face, at rest (so that
 :meth:`State.random(..., walls=...) <edmd.State.random>` placements fit); φ = π/2 starts it at
 A, moving inwards at its peak speed A ω. The wall is infinitely heavy: a particle hitting it at
-inward normal velocity v_n (with v_n − u < 0) leaves with v_n' = u − ε_w (v_n − u).
+inward normal velocity v_n (with v_n − u < 0) leaves with v_n' = u − ε_w (v_n − u). (The engine
+lets no particle leave slower than 2π·10⁻⁵ (A ω + |g|/ω) relative to the wall, so that one
+riding it — pressed on by gravity, chattering — stays clear of it instead of sinking in by
+round-off: :func:`edmd.engine.walls.sine_lift`.)
 """
 
 from __future__ import annotations
