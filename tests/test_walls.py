@@ -278,6 +278,12 @@ def test_analysis_of_a_walled_run(tmp_path):
            "record": {"thermo_every": 2.0, "snapshot_every": 2.0}}
     d = str(tmp_path / "r")
     runner.run_directory(cfg, d, quiet=True)
+    # the trajectory says where the walls are, for readers other than edmd
+    from edmd.io.trajectory import read_walls
+
+    walls = read_walls(f"{d}/trajectory.gsd")
+    assert walls["boundaries"].axes(2) == (1,)
+    assert np.isnan(walls["positions"][0]) and np.isfinite(walls["positions"][2])
     a = analyze_directory(d)
     p = a["profiles"]
     assert p["status"] == "ok" and p["axis"] == "y"

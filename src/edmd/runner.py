@@ -464,7 +464,10 @@ class _Recorders:
         self.traj_path = os.path.join(out_dir, TRAJECTORY_FILE)
         sn = saved.get("snapshots", {})
         self.frames = int(sn.get("frames", 0))
-        self.writer = TrajectoryWriter(self.traj_path, "a" if saved else "w")
+        # the walls and the field go into every frame, so that a reader knows where they are
+        self.writer = TrajectoryWriter(self.traj_path, "a" if saved else "w",
+                                       boundaries=config.boundary.boundaries(),
+                                       gravity=config.boundary.gravity or None)
         self.last_frame_step = self.writer.last_step()
         self.snapshots = None
         if rec.snapshot_every > 0:
