@@ -26,7 +26,8 @@ def test_groups_cover_the_table_in_order():
     assert len(E.Drive._fields) == 5
     assert len(members[E.Events]) == len(E.Events._fields) == 3
     assert members[E.Calendar] == list(E.Calendar._fields)
-    assert members[E.Model] == ["params"] and E.Model._fields == ("kind", "params", "drive")
+    assert members[E.Model] == ["params", "roughness"]
+    assert E.Model._fields == ("kind", "params", "roughness", "drive")
     sim = edmd.Simulation(small_state(2, n=50))
     assert set(sim._a) == set(E.NAMES)
     for group in (sim._par, sim._grid, sim._ev, sim._cal, sim._sc, sim._grid.walls,

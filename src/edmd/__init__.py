@@ -3,12 +3,13 @@
 Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
 """
 
-from . import boundary, restitution
+from . import boundary, restitution, roughness
 from .boundary import Boundaries, SawtoothWall, ThermalWall, Wall
 from .driving import Andersen, WhiteNoise
 from .errors import (CheckpointError, EdmdError, InelasticCollapseError, InvalidParameterError,
                      InvalidStateError, SimulationError)
 from .restitution import TC, Constant, Viscoelastic
+from .roughness import ConstantRoughness, Smooth
 from .state import State
 
 __version__ = "0.1.0"
@@ -16,7 +17,7 @@ __version__ = "0.1.0"
 __all__ = [
     "State", "Simulation", "restitution", "Constant", "TC", "Viscoelastic",
     "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "WhiteNoise",
-    "Andersen",
+    "Andersen", "roughness", "Smooth", "ConstantRoughness",
     "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
     "SimulationError", "InelasticCollapseError", "__version__",
 ]

@@ -18,6 +18,16 @@ with ε from the restitution model (impact speed |g|, times since each partner's
 collision, ``inf`` if none). Each collision loses (1 − ε²) μ g²/2 of kinetic energy and
 transfers an impulse of magnitude |Δp| = (1+ε) μ |g|.
 
+Rough particles (``roughness``, :mod:`edmd.roughness`): each particle also has a spin ω (ω_z
+in 2D) and a moment of inertia I = q m (σ/2)². At contact, the point of contact lies a_i = σ_i/2
+from i's centre along −ê and a_j from j's along +ê; its velocity on i is v_i + ω_i × (−a_i ê),
+on j v_j + ω_j × (a_j ê). The impulse Δp on i (−Δp on j) has the normal part −(1+ε) μ g ê and
+the tangential part that turns the tangential relative velocity of the contact points, u_t,
+into −β u_t: by the impulse–momentum laws for both bodies u_t changes by Δp_t (1/m_i + 1/m_j +
+a_i²/I_i + a_j²/I_j), so Δp_t = −(1+β) u_t / (1/m_i + 1/m_j + a_i²/I_i + a_j²/I_j); each body's
+spin changes by its torque impulse over I. ``dissipated`` is then measured as the drop of
+translational plus rotational kinetic energy over each collision.
+
 Periodic images. For a pair the search uses the minimum-image separation at the current time
 and the 3^d images obtained by shifting it by {−L, 0, +L} per axis. The minimum image *now* need
 not be the image that collides later, hence the shifts. Images further away can only be reached
@@ -51,6 +61,7 @@ import numpy as np
 from .boundary import as_boundaries
 from .errors import InvalidParameterError, SimulationError
 from .restitution import as_model
+from .roughness import as_roughness
 from .state import State, wrap
 
 #: Give up (SimulationError) after this many consecutive collision-free horizon steps when only
@@ -144,8 +155,38 @@ def _parabola_hits(c, w, a):
     return np.where(c >= 0, np.where(w > 0, 0.0, out), out)
 
 
+def _rough_collision(i, j, e, g, eps, rough_model, v, omega, m, radius, inertia) -> float:
+    """Apply the rough collision of i and j (unit normal ``e`` from j to i, normal relative
+    velocity g < 0) to ``v`` and ``omega`` in place; returns the kinetic energy (translational
+    plus rotational) lost, measured."""
+    dim = v.shape[1]
+
+    def energy():
+        return 0.5 * (m[i] * v[i] @ v[i] + m[j] * v[j] @ v[j]
+                      + inertia[i] * omega[i] @ omega[i] + inertia[j] * omega[j] @ omega[j])
+
+    before = energy()
+    n3 = np.zeros(3)
+    n3[:dim] = e
+    vi, vj = np.zeros(3), np.zeros(3)
+    vi[:dim], vj[:dim] = v[i], v[j]
+    arm_i, arm_j = -radius[i] * n3, radius[j] * n3  # from each centre to the contact point
+    u = (vi + np.cross(omega[i], arm_i)) - (vj + np.cross(omega[j], arm_j))
+    u_t = u - (u @ n3) * n3
+    beta = rough_model.tangential(abs(g), float(np.sqrt(u_t @ u_t)))
+    mobility = 1.0 / m[i] + 1.0 / m[j] + radius[i] ** 2 / inertia[i] + radius[j] ** 2 / inertia[j]
+    mu = m[i] * m[j] / (m[i] + m[j])
+    dp = -(1.0 + eps) * mu * g * n3 - (1.0 + beta) * u_t / mobility
+    v[i] = v[i] + dp[:dim] / m[i]
+    v[j] = v[j] - dp[:dim] / m[j]
+    omega[i] = omega[i] + np.cross(arm_i, dp) / inertia[i]
+    omega[j] = omega[j] + np.cross(arm_j, -dp) / inertia[j]
+    return float(before - energy())
+
+
 def run(state: State, restitution=1.0, collisions: int | None = None,
-        time: float | None = None, boundaries=None, gravity=None) -> ReferenceResult:
+        time: float | None = None, boundaries=None, gravity=None,
+        roughness=None) -> ReferenceResult:
     """Brute-force event-driven dynamics from ``state`` (taken at time 0; not modified).
 
     Parameters
@@ -157,6 +198,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         flight to exactly ``time``; collisions at times <= ``time`` are processed, later ones not
     boundaries : walls of the box (deterministic kinds), as for :class:`edmd.Simulation`
     gravity : a uniform field g (d numbers) along walled axes, as for :class:`edmd.Simulation`
+    roughness : a roughness model (:mod:`edmd.roughness`; None smooth); the final state then
+        carries the spins
 
     At least one of ``collisions`` and ``time`` must be given; the run stops at whichever comes
     first. Returns a :class:`ReferenceResult`.
@@ -167,6 +210,7 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     if not isinstance(state, State):
         raise InvalidParameterError(f"state must be an edmd.State, got {type(state).__name__}")
     model = as_model(restitution)
+    rough_model = as_roughness(roughness)
     collisions = _check_collisions(collisions)
     t_stop = _check_time(time)
     if collisions is None and t_stop is None:
@@ -206,6 +250,10 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     wall_impulse = np.zeros((dim, 2))
     wall_work = np.zeros((dim, 2))
     last = np.full(n, -np.inf)  # time of each particle's previous collision
+    # spins as 3-vectors (2D: only z), and the moments of inertia
+    omega = np.zeros((n, 3))
+    omega[:, 3 - state.angular_velocities.shape[1]:] = state.angular_velocities
+    inertia = rough_model.shape_factor(dim) * m * radius**2
 
     times: list[float] = []
     pairs: list[tuple[int, int]] = []
@@ -305,9 +353,13 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         g = float((v[i] - v[j]) @ e)  # < 0: approaching
         mu = m[i] * m[j] / (m[i] + m[j])
         eps = float(model.restitution(abs(g), t - last[i], t - last[j]))
-        v[i] = v[i] - (1.0 + eps) * mu / m[i] * g * e
-        v[j] = v[j] + (1.0 + eps) * mu / m[j] * g * e
-        dissipated += 0.5 * (1.0 - eps * eps) * mu * g * g
+        if rough_model.rough:
+            dissipated += _rough_collision(i, j, e, g, eps, rough_model, v, omega, m, radius,
+                                           inertia)
+        else:
+            v[i] = v[i] - (1.0 + eps) * mu / m[i] * g * e
+            v[j] = v[j] + (1.0 + eps) * mu / m[j] * g * e
+            dissipated += 0.5 * (1.0 - eps * eps) * mu * g * g
         virial += float(sigma[p]) * (1.0 + eps) * mu * abs(g)
         last[i] = last[j] = t
         times.append(t)
@@ -317,7 +369,9 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
     v = v + field * (t - t_ref)
     r_wrapped = wrap(r_final, box)
     images = state.images + np.round((r_final - r_wrapped) / box).astype(np.int64)
-    final = State(r_wrapped, v, box, diam, m, images=images, check_overlaps=False)
+    spins = omega[:, 3 - state.angular_velocities.shape[1]:] if rough_model.rough else None
+    final = State(r_wrapped, v, box, diam, m, images=images, check_overlaps=False,
+                  angular_velocities=spins)
     return ReferenceResult(
         times=np.array(times, dtype=np.float64),
         pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2),

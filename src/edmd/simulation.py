@@ -22,6 +22,7 @@ import numpy as np
 from . import boundary as _boundary
 from . import driving as _driving
 from . import restitution as _restitution
+from . import roughness as _roughness
 from .engine import layout as _L
 from .engine import drive as _drive
 from .engine import loop as _loop
@@ -36,16 +37,17 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 8: the arrays of version 7 and the gravity; version 7 added the driving (``Drive``,
-#: the kick clocks), version 6 the walls and the random stream
-CHECKPOINT_VERSION = 8
+#: version 9: the arrays of version 8, the spins and the lowered roughness model; version 8
+#: added the gravity, version 7 the driving (``Drive``, the kick clocks), version 6 the walls
+#: and the random stream
+CHECKPOINT_VERSION = 9
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
-#: walls, version 6 no driving, version 7 no gravity)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8)
+#: walls, version 6 no driving, version 7 no gravity, version 8 no roughness)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -130,6 +132,15 @@ def _from_v7(data) -> None:
     params = data.get("kick_params")
     if params is not None and params.shape == (2,):
         data["kick_params"] = np.concatenate([[1.0 if np.any(params) else 0.0], params])
+
+
+def _from_v8(data) -> None:
+    """Turn a version-8 (or converted older) checkpoint into version 9: smooth particles (no
+    spin rows, the smooth roughness kind)."""
+    if "spin" not in data:
+        data["spin"] = np.zeros((0, 3))
+    if "roughness" not in data:
+        data["roughness"] = _roughness.Smooth().lower(2)
 
 
 def _gravity_vector(gravity, dim, boundaries) -> np.ndarray:
@@ -252,6 +263,12 @@ class Simulation:
     driving : energy input that makes a granular gas reach a steady state: an
         :class:`edmd.WhiteNoise` (random kicks) or :class:`edmd.Andersen` (a heat bath;
         both the cell scheme, no ``rescale_every``), or None.
+    roughness : the tangential rule of the collisions: None or :class:`edmd.Smooth` (the
+        default: no spins), a :class:`edmd.ConstantRoughness` (β in [−1, 1] and the inertia
+        factor q of I = q m (σ/2)²) or a float β (ConstantRoughness(β)). Rough particles spin
+        (``state.angular_velocities``, ``sim.angular_velocities``);
+        ``sim.translational_temperature`` is Σ m (v − V_cm)²/(d N), ``sim.rotational_temperature``
+        Σ I ω²/(f N) with f = 1 (2D) or 3 (3D) rotational degrees of freedom.
     seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
         walls, kicks): the same state, settings and seed give the same run; give independent replicas
         different seeds. The stream's state is part of every checkpoint: a resumed run draws
@@ -263,7 +280,7 @@ class Simulation:
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
                  scheme: str = "auto", shell: float | None = None,
                  resort_every: int | None = None, boundaries=None, gravity=None,
-                 driving=None, seed: int = 0):
+                 driving=None, seed: int = 0, roughness=None):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
@@ -272,7 +289,13 @@ class Simulation:
         self._configure(_restitution.as_model(restitution), n, rescale_every,
                         rescale_temperature, rebase_every, collapse_collisions, collapse_rel_dt,
                         scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim,
-                        driving, gravity)
+                        driving, gravity, _roughness.as_roughness(roughness))
+        rough = self.roughness.rough
+        if state.spinning and not rough:
+            raise InvalidParameterError(
+                "the state's particles spin, but the run is smooth (roughness=None), which "
+                "would drop the spins: give roughness=edmd.ConstantRoughness(beta), or zero the "
+                "state's angular_velocities")
         walled = bool(self.boundaries.axes(dim))
         if walled:
             hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
@@ -312,7 +335,8 @@ class Simulation:
                 f"{n} particles in {ncells} cells: the engine indexes particles and cells with "
                 "32-bit integers (below 2**31); use fewer particles or a smaller box")
         driven = self.driving is not None
-        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled, driven=driven)
+        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled, driven=driven,
+                        rough=rough)
         # Engine particle k is the user's particle order[k]: particles are stored in a
         # space-filling (Morton) order of their cells, so that neighbours in space are
         # neighbours in memory. Every read-out maps back to the user's order.
@@ -327,6 +351,9 @@ class Simulation:
         a["box"][:] = state.box
         a["ncell"][:], a["cellw"][:] = ncell, cellw
         a["params"][:] = self.model.lower()[1]
+        a["roughness"][:] = self.roughness.lower(dim)
+        if rough:
+            a["spin"][:, 3 - state.angular_velocities.shape[1]:] = state.angular_velocities[order]
         a["wall_kind"][:], a["wall_params"][:] = self.boundaries.lower(dim)
         a["gravity"][:] = self.gravity
         a["rng"][:] = np.random.SeedSequence(_nonneg_int(seed, "seed")).generate_state(1, np.uint64)
@@ -335,7 +362,8 @@ class Simulation:
             a["engine_of"][order] = np.arange(n)
         fs = a["fs"]
         fs[_E.SCALE] = 1.0
-        fs[_E.ENERGY] = state.kinetic_energy
+        # translational plus rotational: collisions take their losses from the sum
+        fs[_E.ENERGY] = state.kinetic_energy + self._rotational_energy_of(a)
         fs[_E.MASS] = state.masses.sum()
         fs[_E.DMIN] = state.diameters.min()
         self._attach(a)
@@ -346,9 +374,11 @@ class Simulation:
 
     def _configure(self, model, n, rescale_every, rescale_temperature, rebase_every,
                    collapse_collisions, collapse_rel_dt, scheme, shell,
-                   resort_every, boundaries, dim, driving=None, gravity=None) -> None:
+                   resort_every, boundaries, dim, driving=None, gravity=None,
+                   roughness=None) -> None:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
+        self.roughness = _roughness.Smooth() if roughness is None else roughness
         self.gravity = _gravity_vector(gravity, dim, boundaries)
         if driving is not None and not isinstance(driving, _driving.DrivingModel):
             raise InvalidParameterError(
@@ -664,8 +694,53 @@ class Simulation:
         pos, vel, img = np.empty((n, d)), np.empty((n, d)), np.empty((n, d), np.int64)
         # one compiled pass, no temporaries: a read-out of 10⁷ particles costs only its result
         _loop.read_state(self._par, self._grid, self._sc, pos, vel, img)
+        spins = self.angular_velocities if self.roughness.rough else None
         return State._trusted(pos, vel, a["box"].copy(), self._user_order(a["P"][:, _L.D]),
-                              self._user_order(a["mass"]), img)
+                              self._user_order(a["mass"]), img, spins)
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """True angular velocities (user's order, a new array): (N, 1) ω_z in 2D, (N, 3) in 3D;
+        zeros for smooth particles."""
+        a = self._a
+        cols = 1 if self.dim == 2 else 3
+        if a["spin"].shape[0] == 0:
+            return np.zeros((self.n, cols))
+        return self._user_order(a["spin"][:, 3 - cols:] / a["fs"][_E.SCALE])
+
+    @property
+    def moments_of_inertia(self) -> np.ndarray:
+        """I_i = q m_i (σ_i/2)² (user's order), q the roughness model's inertia factor (for
+        smooth particles that of a uniform disk or sphere, which no collision uses)."""
+        q = self.roughness.shape_factor(self.dim)
+        a = self._a
+        return self._user_order(q * a["mass"] * (0.5 * a["P"][:, _L.D]) ** 2)
+
+    @staticmethod
+    def _rotational_energy_of(a) -> float:
+        """Σ I ω²/2 of the engine arrays ``a``, in engine units (0 for smooth particles)."""
+        spin = a["spin"]
+        if spin.shape[0] == 0:
+            return 0.0
+        inertia = a["roughness"][2] * a["mass"] * (0.5 * a["P"][:, _L.D]) ** 2
+        return float(0.5 * np.sum(inertia * np.sum(spin * spin, axis=1)))
+
+    @property
+    def translational_temperature(self) -> float:
+        """T_tr = Σ m (v − V_cm)² / (d N) of the true velocities now (k_B = 1), the
+        temperature of :attr:`State.temperature`."""
+        v, m = self.velocities, self._a["mass"]
+        m = self._user_order(m)
+        dv = v - (m @ v) / m.sum()
+        return float(np.sum(m[:, None] * dv * dv) / (self.dim * self.n))
+
+    @property
+    def rotational_temperature(self) -> float:
+        """T_rot = Σ I ω² / (f N), f = 1 rotational degree of freedom per disk (2D), 3 per
+        sphere (3D); 0 for smooth particles."""
+        f = 1 if self.dim == 2 else 3
+        scale = self._a["fs"][_E.SCALE]
+        return 2.0 * self._rotational_energy_of(self._a) / (scale * scale * f * self.n)
 
     @property
     def velocities(self) -> np.ndarray:
@@ -691,6 +766,7 @@ class Simulation:
             "boundaries": self.boundaries.to_dict(),
             "driving": None if self.driving is None else self.driving.to_dict(),
             "gravity": self.gravity.tolist(),
+            "roughness": self.roughness.to_dict(),
         }
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -746,6 +822,8 @@ class Simulation:
             _from_v6(data)
         if meta["version"] in (2, 3, 4, 5, 6, 7):
             _from_v7(data)
+        if meta["version"] in (2, 3, 4, 5, 6, 7, 8):
+            _from_v8(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):
@@ -773,7 +851,7 @@ class Simulation:
                            meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0),
                            _boundary.Boundaries.from_dict(meta.get("boundaries", {})),
                            int(meta["dim"]), _driving.driving_from_dict(meta.get("driving")),
-                           meta.get("gravity"))
+                           meta.get("gravity"), _roughness.from_dict(meta.get("roughness")))
         except (KeyError, TypeError, ValueError) as exc:
             # InvalidParameterError is a ValueError: a setting no Simulation accepts
             raise CheckpointError(f"{path}: the checkpoint's run settings are invalid: "
@@ -799,6 +877,10 @@ class Simulation:
                 f"{path}: the driving {meta.get('driving')} does not match the kick arrays "
                 f"(parameters {data['kick_params'].tolist()}, "
                 f"{data['kick_at'].shape[0]} kick clocks)")
+        if not np.array_equal(sim.roughness.lower(dim), data["roughness"]):
+            raise CheckpointError(
+                f"{path}: the roughness {meta.get('roughness')} does not lower to the file's "
+                f"array {data['roughness'].tolist()} in {dim}D")
         sim._attach(_E.adopt(data))
         sim.checkpoint_extra = meta.get("extra", {})
         return sim

@@ -75,6 +75,20 @@ def wrap(positions: np.ndarray, box: np.ndarray) -> np.ndarray:
     return p
 
 
+def _spins(x, n, dim) -> np.ndarray:
+    """Angular velocities as a validated float64 copy of shape (N, 1) (2D) or (N, 3) (3D)."""
+    a = _as_float_array(x, "angular_velocities")
+    want = (n, 1 if dim == 2 else 3)
+    if dim == 2 and a.shape == (n,):
+        a = a.reshape(n, 1)  # one number per disk is unambiguous: ω_z
+    if a.shape != want:
+        raise InvalidStateError(
+            f"angular_velocities must have shape {want} in {dim}D ("
+            + ("ω_z of each disk" if dim == 2 else "ω_x, ω_y, ω_z of each sphere")
+            + f"), got {a.shape}")
+    return a
+
+
 class State:
     """N hard particles in a periodic box. All arrays are float64 copies.
 
@@ -86,10 +100,13 @@ class State:
     diameters, masses : scalar or (N,) array, positive
     images : optional (N, d) int array of periodic image counts (for unwrapped positions)
     check_overlaps : if True (default), raise on any pair closer than its contact distance
+    angular_velocities : optional spins of rough particles (:mod:`edmd.roughness`), shape (N, 1)
+        in 2D (ω_z, counter-clockwise positive) or (N, 3) in 3D, in radians per time unit;
+        zeros by default
     """
 
     def __init__(self, positions, velocities, box, diameters=1.0, masses=1.0, images=None,
-                 check_overlaps: bool = True):
+                 check_overlaps: bool = True, angular_velocities=None):
         r = _as_float_array(positions, "positions")
         if r.ndim != 2 or r.shape[1] not in (2, 3):
             raise InvalidStateError(
@@ -132,6 +149,7 @@ class State:
             if img.shape != (n, dim):
                 raise InvalidStateError(f"images must have shape {(n, dim)}, got {img.shape}")
         wrap_into_box(r, img, b)  # r and img are this State's own copies
+        self._spins = None if angular_velocities is None else _spins(angular_velocities, n, dim)
         self.positions = r
         self.velocities = v
         self.box = b
@@ -142,13 +160,32 @@ class State:
             self._check_overlaps()
 
     @classmethod
-    def _trusted(cls, positions, velocities, box, diameters, masses, images) -> "State":
+    def _trusted(cls, positions, velocities, box, diameters, masses, images,
+                 angular_velocities=None) -> "State":
         """A State around arrays that are already valid, wrapped and owned (the engine's
         read-out): no copies, no checks."""
         st = cls.__new__(cls)
         st.positions, st.velocities, st.box = positions, velocities, box
         st.diameters, st.masses, st.images = diameters, masses, images
+        st._spins = angular_velocities
         return st
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """Spins ω of the particles, (N, 1) in 2D (ω_z) or (N, 3) in 3D; zeros unless given
+        (smooth particles never change them). The array is the State's own: writes stick."""
+        if self._spins is None:  # made on first use, so smooth states carry no spin array
+            self._spins = np.zeros((self.n, 1 if self.dim == 2 else 3))
+        return self._spins
+
+    @angular_velocities.setter
+    def angular_velocities(self, value) -> None:
+        self._spins = _spins(value, self.n, self.dim)
+
+    @property
+    def spinning(self) -> bool:
+        """True if any particle has a non-zero angular velocity."""
+        return self._spins is not None and bool(np.any(self._spins))
 
     # ------------------------------------------------------------------ checks
     def _check_overlaps(self):
@@ -215,7 +252,7 @@ class State:
 
     def copy(self) -> "State":
         return State(self.positions, self.velocities, self.box, self.diameters, self.masses,
-                     self.images, check_overlaps=False)
+                     self.images, check_overlaps=False, angular_velocities=self._spins)
 
     def __repr__(self):
         return (f"State(n={self.n}, dim={self.dim}, box={self.box.tolist()}, "

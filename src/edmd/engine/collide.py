@@ -1,8 +1,12 @@
-"""The collision rule for general masses and restitution (VALIDATION.md §1).
+"""The collision rules for general masses, restitution and roughness (VALIDATION.md §1).
 
-ê = (r₁ − r₂)/|r₁ − r₂|, g = (v₁ − v₂)·ê < 0, μ = m₁m₂/(m₁+m₂), impulse J = (1+ε) μ g:
-v₁' = v₁ − J/m₁ ê, v₂' = v₂ + J/m₂ ê. Momentum is conserved exactly; the energy lost is
-(1 − ε²) μ g²/2. (The original study's eqs. (2)–(3) carry a stray 1/2 and a wrong sign on v₂'.)
+Smooth particles: ê = (r₁ − r₂)/|r₁ − r₂|, g = (v₁ − v₂)·ê < 0, μ = m₁m₂/(m₁+m₂), impulse
+J = (1+ε) μ g: v₁' = v₁ − J/m₁ ê, v₂' = v₂ + J/m₂ ê. Momentum is conserved exactly; the energy
+lost is (1 − ε²) μ g²/2. (The original study's eqs. (2)–(3) carry a stray 1/2 and a wrong sign on
+v₂'.)
+
+Rough particles (:func:`collide_rough`; a lowered roughness model of a kind other than
+ROUGH_SMOOTH) add the tangential rule of a constant coefficient β; see its docstring.
 """
 
 import numpy as np
@@ -17,6 +21,11 @@ KIND_TC = 1
 KIND_VISCOELASTIC = 2
 #: length of a lowered model's parameter array (eps, t_c, the viscoelastic constant)
 N_PARAMS = 3
+#: roughness kinds (edmd.roughness, the first entry of the lowered array: kind, β, q)
+ROUGH_SMOOTH = 0
+ROUGH_CONSTANT = 1
+#: length of a lowered roughness model's array
+N_ROUGH = 3
 C1 = 1.15344
 C2 = 0.6 * 1.15344 * 1.15344
 
@@ -68,6 +77,11 @@ def collide(i, j, particles, box, model, inv_scale, since_i, since_j):
     if g >= 0.0:
         return False, 0.0, 0.0
     eps = restitution_of(model.kind, model.params, g * inv_scale, since_i, since_j)
+    if model.roughness[0] != ROUGH_SMOOTH:
+        # a run-time test, predicted right at every event; the rough rule is compiled apart
+        # so that the loop's inlined code stays that of smooth particles
+        return collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, model.roughness,
+                             inv_scale)
     mi = mass[i]
     mj = mass[j]
     mu = mi * mj / (mi + mj)
@@ -83,4 +97,94 @@ def collide(i, j, particles, box, model, inv_scale, since_i, since_j):
         P[j, V + 2] += aj * e2
     virial = 0.5 * (P[i, D] + P[j, D]) * (-J) * inv_scale
     lost = 0.5 * (1.0 - eps * eps) * mu * g * g * inv_scale * inv_scale
+    return True, virial, lost
+
+
+@kernel()
+def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale):
+    """The collision of rough particles i and j with unit normal n = (e0, e1, e2) (from j to i),
+    normal relative velocity g = (v_i − v_j)·n < 0 and restitution ε; returns what
+    :func:`collide` returns. Engine units (velocities and spins S × true ones).
+
+    Contact point: r_i − a_i n = r_j + a_j n (a = σ/2). Relative velocity of the contact points
+    g_c = v_i − v_j − (a_i ω_i + a_j ω_j) × n, its tangential part g_t = g_c − g n. With the
+    impulse Δp on i (−Δp on j): v_i += Δp/m_i, v_j −= Δp/m_j and, from the torques
+    (−a_i n) × Δp and (a_j n) × (−Δp), ω_i −= a_i n × Δp / I_i, ω_j −= a_j n × Δp / I_j. For
+    I = q m a² the contact velocity changes by Δg_c = Δp_n/μ + (1 + q)/(q μ) Δp_t, normal and
+    tangential parts apart, so that
+
+        Δp = −(1 + ε) μ g n − (1 + β) μ q/(1 + q) g_t
+
+    gives g_n' = −ε g_n and g_t' = −β g_t. Linear momentum is conserved exactly; each particle's
+    angular momentum about the contact point, I ω + m (r − r_c) × v, is unchanged (its torque
+    impulse is the moment of the impulse). Kinetic energy (translational plus rotational,
+    ΔE = Δp·(g_c + Δg_c/2)) changes by
+
+        ΔE = −(1 − ε²) μ g²/2 − (1 − β²) μ q/(1 + q) |g_t|²/2,
+
+    the energy "lost" returned (true units). β = −1 leaves the spins and the tangential motion
+    alone, and the normal update is the same arithmetic as the smooth rule's (bit for bit).
+    In 2D the spins are ω_z (column 2), n and g_t in the plane, so n × Δp is along z.
+    """
+    P = particles.P
+    mass = particles.mass
+    spin = particles.spin
+    q = roughness[2]
+    mi = mass[i]
+    mj = mass[j]
+    mu = mi * mj / (mi + mj)
+    # the normal part exactly as the smooth rule applies it
+    J = (1.0 + eps) * mu * g
+    ai = J / mi
+    aj = J / mj
+    # relative velocity of the contact points: v_i - v_j - w × n, w = a_i ω_i + a_j ω_j
+    ri = 0.5 * P[i, D]
+    rj = 0.5 * P[j, D]
+    w0 = ri * spin[i, 0] + rj * spin[j, 0]
+    w1 = ri * spin[i, 1] + rj * spin[j, 1]
+    w2 = ri * spin[i, 2] + rj * spin[j, 2]
+    c0 = P[i, V] - P[j, V] - (w1 * e2 - w2 * e1)
+    c1 = P[i, V + 1] - P[j, V + 1] - (w2 * e0 - w0 * e2)
+    c2 = -(w0 * e1 - w1 * e0)
+    if dim == 3:
+        c2 += P[i, V + 2] - P[j, V + 2]
+    # tangential part (g_c·n = g: w × n is normal to n)
+    t0 = c0 - g * e0
+    t1 = c1 - g * e1
+    t2 = c2 - g * e2
+    kt = (1.0 + roughness[1]) * mu * q / (1.0 + q)
+    P[i, V] -= ai * e0
+    P[i, V + 1] -= ai * e1
+    P[j, V] += aj * e0
+    P[j, V + 1] += aj * e1
+    if dim == 3:
+        P[i, V + 2] -= ai * e2
+        P[j, V + 2] += aj * e2
+    # the tangential impulse on i is -kt g_t
+    bi = kt / mi
+    bj = kt / mj
+    P[i, V] -= bi * t0
+    P[i, V + 1] -= bi * t1
+    P[j, V] += bj * t0
+    P[j, V + 1] += bj * t1
+    if dim == 3:
+        P[i, V + 2] -= bi * t2
+        P[j, V + 2] += bj * t2
+    # n × Δp = -kt (n × g_t); Δω = -(n × Δp)/(q m a) for each partner
+    x0 = e1 * t2 - e2 * t1
+    x1 = e2 * t0 - e0 * t2
+    x2 = e0 * t1 - e1 * t0
+    fi = kt / (q * mi * ri)
+    fj = kt / (q * mj * rj)
+    spin[i, 0] += fi * x0
+    spin[i, 1] += fi * x1
+    spin[i, 2] += fi * x2
+    spin[j, 0] += fj * x0
+    spin[j, 1] += fj * x1
+    spin[j, 2] += fj * x2
+    virial = 0.5 * (P[i, D] + P[j, D]) * (-J) * inv_scale
+    lost = 0.5 * (1.0 - eps * eps) * mu * g * g * inv_scale * inv_scale
+    tt = t0 * t0 + t1 * t1 + t2 * t2
+    lost += 0.5 * (1.0 - roughness[1] * roughness[1]) * mu * q / (1.0 + q) * tt \
+        * inv_scale * inv_scale
     return True, virial, lost

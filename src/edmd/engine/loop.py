@@ -142,6 +142,11 @@ def rescale(target_temperature, par, dim, sc):
     for i in range(n):
         for k in range(dim):
             P[i, V + k] *= f
+    # spins are in engine units too (S × true ones); no rows for smooth particles
+    spin = par.spin
+    for i in range(spin.shape[0]):
+        for k in range(3):
+            spin[i, k] *= f
     fs[SCALE] *= f
     fs[ENERGY] = 0.5 * e2 * f * f
     sc.ist[RESCALES] += 1

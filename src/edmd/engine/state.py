@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .collide import N_PARAMS
+from .collide import N_PARAMS, N_ROUGH
 from .jit import kernel
 from .layout import INDEX, WIDTH, aligned_copy, aligned_zeros
 from .queue import QOFF, buckets_for
@@ -57,6 +57,8 @@ class Particles(NamedTuple):
     burst: np.ndarray   # (N,) collisions in a row within the collapse time scale
     images: np.ndarray  # (N, d) int64 periodic images crossed
     order: np.ndarray   # (N,) int64 the user's index of each engine particle
+    spin: np.ndarray    # (N, 3) float64 angular velocities in engine units (S × true ones;
+                        # ω_z in column 2 in 2D); no rows for smooth particles
 
 
 class Grid(NamedTuple):
@@ -136,11 +138,12 @@ class Drive(NamedTuple):
 
 
 class Model(NamedTuple):
-    """The lowered physics: a restitution model (:meth:`edmd.restitution.RestitutionModel.lower`)
-    and the driving."""
+    """The lowered physics: a restitution model (:meth:`edmd.restitution.RestitutionModel.lower`),
+    a roughness model (:meth:`edmd.roughness.RoughnessModel.lower`) and the driving."""
 
     kind: int
-    params: np.ndarray  # (N_PARAMS,) float64
+    params: np.ndarray     # (N_PARAMS,) float64
+    roughness: np.ndarray  # (N_ROUGH,) float64 kind (0 smooth, edmd.engine.collide), β, q
     drive: Drive
 
 
@@ -180,6 +183,7 @@ FIELDS = (
     Field("burst", Particles, INDEX, ("n",)),
     Field("images", Particles, np.int64, ("n", "dim")),
     Field("order", Particles, np.int64, ("n",)),
+    Field("spin", Particles, np.float64, ("spun", 3)),
     Field("box", Grid, np.float64, ("dim",)),
     Field("ncell", Grid, np.int64, ("dim",)),
     Field("cellw", Grid, np.float64, ("dim",)),
@@ -206,6 +210,7 @@ FIELDS = (
     Field("fs", Scalars, np.float64, (len(REALS),)),
     Field("ist", Scalars, np.int64, (len(COUNTS),)),
     Field("params", Model, np.float64, (N_PARAMS,)),
+    Field("roughness", Model, np.float64, (N_ROUGH,)),
     Field("kick_params", Drive, np.float64, (3,)),
     Field("kick_work", Drive, np.float64, (1,)),
     Field("kicks", Drive, np.int64, (1,)),
@@ -217,12 +222,14 @@ NAMES = tuple(f.name for f in FIELDS)
 
 
 def sizes(n: int, dim: int, cells: int, capacity: int = 0, walled: bool = False,
-          driven: bool = False) -> dict:
+          driven: bool = False, rough: bool = False) -> dict:
     """The size names the table's shapes use (``capacity`` 0: the cell scheme, no lists;
-    ``walled`` False: a periodic box, no wall rows; ``driven`` False: no kick rows)."""
+    ``walled`` False: a periodic box, no wall rows; ``driven`` False: no kick rows;
+    ``rough`` False: smooth particles, no spin rows)."""
     return {"n": n, "dim": dim, "cells": cells, "slots": n + QOFF, "buckets": buckets_for(n),
             "listed": n if capacity > 0 else 0, "capacity": capacity,
-            "walls": 2 * dim if walled else 0, "driven": n if driven else 0}
+            "walls": 2 * dim if walled else 0, "driven": n if driven else 0,
+            "spun": n if rough else 0}
 
 
 def shape_of(field: Field, size: dict) -> tuple:
@@ -230,9 +237,10 @@ def shape_of(field: Field, size: dict) -> tuple:
 
 
 def allocate(n: int, dim: int, cells: int, group: type | None = None,
-             capacity: int = 0, walled: bool = False, driven: bool = False) -> dict:
+             capacity: int = 0, walled: bool = False, driven: bool = False,
+             rough: bool = False) -> dict:
     """Every engine array (or those of one group), at its start value, by name."""
-    size = sizes(n, dim, cells, capacity, walled, driven)
+    size = sizes(n, dim, cells, capacity, walled, driven, rough)
     out = {}
     for f in FIELDS:
         if group is not None and f.group is not group:
@@ -265,7 +273,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     """None if ``arrays`` holds every field at its shape and dtype, else what is wrong. The
     sizes the file does not state are read off the arrays that define them: the cells from
     ``ncell``, the lists' capacity from ``nbr`` (0, no rows: the cell scheme), whether the box
-    has walls from ``wall_kind`` (no rows: periodic), whether it is driven from ``kick_at``."""
+    has walls from ``wall_kind`` (no rows: periodic), whether it is driven from ``kick_at``,
+    whether its particles are rough from ``spin``."""
     missing = [f.name for f in FIELDS if f.name not in arrays]
     if missing:
         return f"lacks arrays {missing}: not a complete checkpoint"
@@ -275,7 +284,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     capacity = nbr.shape[1] if nbr.ndim == 2 and nbr.shape[0] > 0 else 0
     walled = arrays["wall_kind"].ndim == 1 and arrays["wall_kind"].shape[0] > 0
     driven = arrays["kick_at"].ndim == 1 and arrays["kick_at"].shape[0] > 0
-    size = sizes(n, dim, cells, capacity, walled, driven)
+    rough = arrays["spin"].ndim == 2 and arrays["spin"].shape[0] > 0
+    size = sizes(n, dim, cells, capacity, walled, driven, rough)
     for f in FIELDS:
         shape, a = shape_of(f, size), arrays[f.name]
         if a.shape != shape or a.dtype != f.dtype:

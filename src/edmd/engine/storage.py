@@ -18,8 +18,8 @@ import numpy as np
 from .queue import CURSOR_CELL, ID, QOFF
 
 #: rows are particles (they move with their particle)
-_ROWS = ("P", "mass", "ncoll", "tlast", "burst", "images", "order", "cellc", "nxt", "prv",
-         "centre", "nbr", "count", "evp", "evc", "kick_at", "hpos", "qkey")
+_ROWS = ("P", "mass", "ncoll", "tlast", "burst", "images", "order", "spin", "cellc", "nxt",
+         "prv", "centre", "nbr", "count", "evp", "evc", "kick_at", "hpos", "qkey")
 
 
 def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:

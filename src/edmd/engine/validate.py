@@ -29,7 +29,7 @@ The invariants, by group (see the modules named):
   with ``hpos[:, 0]`` its inverse; every other particle once in the list of the bucket
   ``hpos[:, 0]`` names (``qhead`` and ``hpos[:, 1:]``, previous links the inverse of the next
   ones), no bucket below the cursor; no event time NaN or before now.
-* Model: finite parameters.
+* Model: finite parameters; spins (rows only for a rough kind) finite, ω_z only in 2D.
 * Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
   particle's centre at least its radius inside a wall; the collision counts then sum to twice
@@ -55,6 +55,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
+from .collide import ROUGH_CONSTANT, ROUGH_SMOOTH
 from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, WALL_CODE
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
@@ -456,6 +457,29 @@ def _model(a, n, dim):
     if not (0 <= params[0] <= 1 and np.all(params[1:] >= 0)):
         return (f"array 'params' = {params.tolist()}: a restitution model has eps in [0, 1] and "
                 "non-negative parameters")
+    return _roughness(a, n, dim)
+
+
+def _roughness(a, n, dim):
+    """The lowered roughness model (edmd.roughness: kind, β, q) and the spins it needs: rows
+    exactly when the kind is rough, finite, ω_z only in 2D."""
+    rough, spin = a["roughness"], a["spin"]
+    p = _finite("roughness", rough, " (roughness model parameters)") or _finite("spin", spin.reshape(-1))
+    if p:
+        return p
+    kind = rough[0]
+    if kind not in (ROUGH_SMOOTH, ROUGH_CONSTANT):
+        return f"array 'roughness' = {rough.tolist()}: unknown roughness kind {kind}"
+    if kind != ROUGH_SMOOTH and not (-1 <= rough[1] <= 1 and rough[2] > 0):
+        return (f"array 'roughness' = {rough.tolist()}: a rough model has beta in [-1, 1] and "
+                "a positive inertia factor q")
+    if (kind != ROUGH_SMOOTH) != (spin.shape[0] > 0):
+        return (f"array 'spin' has {spin.shape[0]} rows, but the roughness kind {kind} needs "
+                f"{n if kind != ROUGH_SMOOTH else 0}")
+    if dim == 2 and spin.shape[0] and np.any(spin[:, :2] != 0):
+        i = _at(np.any(spin[:, :2] != 0, axis=1))
+        return (f"array 'spin'[{i}] = {spin[i].tolist()}: a 2D spin has only its z component "
+                "(column 2)")
     return None
 
 
