@@ -253,3 +253,97 @@ def test_resort_moves_the_spins_with_their_particles():
                         resort_every=700).run(collisions=4000)
     np.testing.assert_allclose(b.angular_velocities, a.angular_velocities, rtol=1e-9,
                                atol=1e-9)
+
+
+# ---------------------------------------------------------------------------- API and files
+
+def test_read_outs_are_true_units_in_the_users_order():
+    state = rough_state(3, 40, seed=2)
+    sim = edmd.Simulation(state, roughness=R.ConstantRoughness(0.5, inertia=0.3))
+    np.testing.assert_array_equal(sim.angular_velocities, state.angular_velocities)
+    np.testing.assert_allclose(sim.moments_of_inertia,
+                               0.3 * state.masses * (0.5 * state.diameters) ** 2)
+    w = state.angular_velocities
+    assert sim.rotational_temperature == pytest.approx(
+        np.sum(sim.moments_of_inertia * np.sum(w * w, axis=1)) / (3 * 40))
+    assert sim.translational_temperature == pytest.approx(state.temperature)
+    # a copy: writing to it does not touch the run
+    sim.angular_velocities[:] = 0.0
+    assert sim.rotational_temperature > 0
+    np.testing.assert_array_equal(sim.state.angular_velocities, state.angular_velocities)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_checkpoint_resumes_a_rough_run_bit_for_bit(dim, tmp_path):
+    state = rough_state(dim, 80, seed=31)
+    kw = dict(restitution=0.9, roughness=R.ConstantRoughness(0.6, inertia=0.35),
+              rescale_every=400)
+    whole = edmd.Simulation(state, **kw).run(collisions=2000)
+    part = edmd.Simulation(state, **kw).run(collisions=900)
+    part.save(tmp_path / "c.npz")
+    resumed = edmd.Simulation.load(tmp_path / "c.npz")
+    assert resumed.roughness == kw["roughness"]
+    resumed.run(collisions=1100)
+    assert digest(resumed) == digest(whole)
+    assert resumed.dissipated_energy == whole.dissipated_energy
+
+
+def test_checkpoint_of_a_smooth_run_has_no_spins_and_old_files_load_smooth(tmp_path):
+    import json
+
+    state = rough_state(2, 30, seed=3, spin=0.0)
+    sim = edmd.Simulation(state).run(collisions=100)
+    sim.save(tmp_path / "s.npz")
+    with np.load(tmp_path / "s.npz") as z:
+        data = {k: z[k] for k in z.files}
+    assert data["spin"].shape == (0, 3)
+    # the same file as version 8 wrote it: no spins, no roughness
+    meta = json.loads(bytes(data.pop("meta")).decode())
+    meta["version"] = 8
+    meta.pop("roughness")
+    data.pop("spin"), data.pop("roughness")
+    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    np.savez(tmp_path / "v8.npz", **data)
+    old = edmd.Simulation.load(tmp_path / "v8.npz")
+    assert old.roughness == R.Smooth()
+    assert digest(old.run(collisions=200)) == digest(sim.run(collisions=200))
+
+
+def _rewrite(path, out, change):
+    import json
+
+    with np.load(path) as z:
+        data = {k: z[k] for k in z.files}
+    meta = json.loads(bytes(data.pop("meta")).decode())
+    change(meta, data)
+    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    np.savez(out, **data)
+
+
+def test_checkpoint_spins_and_roughness_are_checked(tmp_path):
+    state = rough_state(2, 30, seed=3)
+    sim = edmd.Simulation(state, roughness=0.5).run(collisions=50)
+    path = tmp_path / "r.npz"
+    sim.save(path)
+
+    def lost_rows(meta, data):
+        data["spin"] = np.zeros((0, 3))
+
+    def nan_spin(meta, data):
+        data["spin"][3, 2] = np.nan
+
+    def xy_spin_in_2d(meta, data):
+        data["spin"][1, 0] = 0.5
+
+    def other_beta(meta, data):
+        meta["roughness"]["beta"] = 0.25
+
+    def bad_kind(meta, data):
+        data["roughness"][0] = 7.0
+
+    for change, match in ((lost_rows, "spin"), (nan_spin, "not finite"),
+                          (xy_spin_in_2d, "z component"), (other_beta, "roughness"),
+                          (bad_kind, "roughness kind")):
+        _rewrite(path, tmp_path / "bad.npz", change)
+        with pytest.raises(CheckpointError, match=match):
+            edmd.Simulation.load(tmp_path / "bad.npz")
