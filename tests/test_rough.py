@@ -10,6 +10,7 @@ import pytest
 import edmd
 from edmd import reference
 from edmd import roughness as R
+from edmd.analysis import rotation, theory
 from edmd.engine import collide as C
 from edmd.errors import CheckpointError, InvalidParameterError, InvalidStateError
 
@@ -19,7 +20,7 @@ def rough_state(dim, n, seed=17, spin=1.0, poly=True, eta=None):
     rng = np.random.default_rng(seed)
     kw = {}
     if poly:
-        kw = dict(diameters=rng.uniform(0.6, 1.4, n), masses=rng.uniform(0.3, 3.0, n))
+        kw = {"diameters": rng.uniform(0.6, 1.4, n), "masses": rng.uniform(0.3, 3.0, n)}
     if eta is None:
         eta = 0.25 if dim == 2 else 0.15
     st = edmd.State.random(n=n, dim=dim, packing_fraction=eta,
@@ -107,6 +108,18 @@ def one_collision(dim, beta, eps, seed):
     return e, v, omega, m, radius, inertia, model, q
 
 
+def as3(x, dim):
+    """A d-vector as a 3-vector (z = 0 in 2D)."""
+    out = np.zeros(3)
+    out[:dim] = x
+    return out
+
+
+def contact_velocity(v, w, radius, e3, dim):
+    """Relative velocity of the contact points of particles 0 and 1 (normal e3 from 1 to 0)."""
+    return as3(v[0], dim) - as3(v[1], dim) - np.cross(radius[0] * w[0] + radius[1] * w[1], e3)
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("beta", [-1.0, -0.5, 0.0, 0.7, 1.0])
 @pytest.mark.parametrize("eps", [1.0, 0.6])
@@ -115,31 +128,22 @@ def test_rule_conserves_and_dissipates_what_the_formula_says(dim, beta, eps):
         e, v, omega, m, radius, inertia, model, q = one_collision(dim, beta, eps, seed)
         v0, w0 = v.copy(), omega.copy()
         g = float((v[0] - v[1]) @ e)
-        e3 = np.zeros(3)
-        e3[:dim] = e
-
-        def contact_velocity(v, w):
-            vi, vj = np.zeros(3), np.zeros(3)
-            vi[:dim], vj[:dim] = v[0], v[1]
-            return vi - vj - np.cross(radius[0] * w[0] + radius[1] * w[1], e3)
-
-        u0 = contact_velocity(v0, w0)
+        e3 = as3(e, dim)
+        u0 = contact_velocity(v0, w0, radius, e3, dim)
         ut0 = u0 - (u0 @ e3) * e3
         lost = reference._rough_collision(0, 1, e, g, eps, model, v, omega, m, radius, inertia)
-        u1 = contact_velocity(v, omega)
+        u1 = contact_velocity(v, omega, radius, e3, dim)
         # the model: g_n' = -eps g_n, g_t' = -beta g_t
         assert u1 @ e3 == pytest.approx(-eps * g, abs=1e-12)
         np.testing.assert_allclose(u1 - (u1 @ e3) * e3, -beta * ut0, atol=1e-12)
-        # linear momentum, and each particle's angular momentum about the contact point
+        # linear momentum, and each particle's angular momentum about the contact point,
+        # I ω + m (r − r_c) × v (positions relative to particle 0's centre)
         np.testing.assert_allclose(m @ v, m @ v0, atol=1e-12)
-        contact = -radius[0] * e3  # relative to particle 0's centre; particle 1 at -σ_01 e
+        contact = -radius[0] * e3
         for k, centre in ((0, np.zeros(3)), (1, -(radius[0] + radius[1]) * e3)):
-            def about_contact(vk, wk):
-                vk3 = np.zeros(3)
-                vk3[:dim] = vk
-                return inertia[k] * wk + m[k] * np.cross(centre - contact, vk3)
-            np.testing.assert_allclose(about_contact(v[k], omega[k]),
-                                       about_contact(v0[k], w0[k]), atol=1e-12)
+            after = inertia[k] * omega[k] + m[k] * np.cross(centre - contact, as3(v[k], dim))
+            before = inertia[k] * w0[k] + m[k] * np.cross(centre - contact, as3(v0[k], dim))
+            np.testing.assert_allclose(after, before, atol=1e-12)
         mu = m[0] * m[1] / (m[0] + m[1])
         formula = (0.5 * (1 - eps**2) * mu * g * g
                    + 0.5 * (1 - beta**2) * mu * q / (1 + q) * ut0 @ ut0)
@@ -276,8 +280,8 @@ def test_read_outs_are_true_units_in_the_users_order():
 @pytest.mark.parametrize("dim", [2, 3])
 def test_checkpoint_resumes_a_rough_run_bit_for_bit(dim, tmp_path):
     state = rough_state(dim, 80, seed=31)
-    kw = dict(restitution=0.9, roughness=R.ConstantRoughness(0.6, inertia=0.35),
-              rescale_every=400)
+    kw = {"restitution": 0.9, "roughness": R.ConstantRoughness(0.6, inertia=0.35),
+          "rescale_every": 400}
     whole = edmd.Simulation(state, **kw).run(collisions=2000)
     part = edmd.Simulation(state, **kw).run(collisions=900)
     part.save(tmp_path / "c.npz")
@@ -347,3 +351,183 @@ def test_checkpoint_spins_and_roughness_are_checked(tmp_path):
         _rewrite(path, tmp_path / "bad.npz", change)
         with pytest.raises(CheckpointError, match=match):
             edmd.Simulation.load(tmp_path / "bad.npz")
+
+
+# ---------------------------------------------------------------------------- kinetic theory
+
+def monte_carlo_energy_changes(dim, eps, beta, T_tr, T_rot, samples, seed=0):
+    """Mean change of a pair's translational and rotational energy per collision, and their
+    standard errors, from the oracle's collision rule applied to pairs drawn from Maxwellians
+    at T_tr and T_rot (unit masses and diameters), weighted by the collision rate |g_n|."""
+    rng = np.random.default_rng(seed)
+    model = R.ConstantRoughness(beta)
+    f = 1 if dim == 2 else 3
+    m, radius = np.ones(2), np.full(2, 0.5)
+    inertia = model.shape_factor(dim) * m * radius**2
+    rows = []
+    for _ in range(samples):
+        v = rng.normal(size=(2, dim)) * np.sqrt(T_tr)
+        omega = np.zeros((2, 3))
+        omega[:, 3 - f:] = rng.normal(size=(2, f)) * np.sqrt(T_rot / inertia[0])
+        e = rng.normal(size=dim)
+        e /= np.linalg.norm(e)
+        g = float((v[0] - v[1]) @ e)
+        if g >= 0:  # receding: no collision (weight 0)
+            continue
+        tr0, rot0 = 0.5 * np.sum(v * v), 0.5 * inertia[0] * np.sum(omega * omega)
+        reference._rough_collision(0, 1, e, g, eps, model, v, omega, m, radius, inertia)
+        rows.append((-g, 0.5 * np.sum(v * v) - tr0, 0.5 * inertia[0] * np.sum(omega**2) - rot0))
+    w, d_tr, d_rot = np.array(rows).T
+    out = []
+    for d in (d_tr, d_rot):
+        mean = np.sum(w * d) / np.sum(w)
+        out.append((mean, np.std(w * d - mean * w) / np.sqrt(w.size) / np.mean(w)))
+    return out
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps,beta", [(0.9, 0.5), (0.7, 0.0), (1.0, -0.6)])
+def test_theory_coefficients_are_the_rules_average_over_maxwellian_pairs(dim, eps, beta):
+    T_tr, T_rot = 1.0, 0.6
+    (tr, tr_err), (rot, rot_err) = monte_carlo_energy_changes(dim, eps, beta, T_tr, T_rot,
+                                                              15_000, seed=dim)
+    a_tt, a_tr, a_rt, a_rr = theory.rough_energy_coefficients(eps, beta, dim)
+    assert abs(tr - (-a_tt * T_tr + a_tr * T_rot)) < 4 * tr_err
+    assert abs(rot - (a_rt * T_tr - a_rr * T_rot)) < 4 * rot_err
+    assert tr_err < 0.015 and rot_err < 0.015
+
+
+def test_theory_limits():
+    for dim in (2, 3):
+        # perfectly rough and elastic: equipartition, no cooling
+        assert theory.rough_hcs_temperature_ratio(1.0, 1.0, dim) == pytest.approx(1.0)
+        assert theory.rough_hcs_cooling_rate_per_collision(1.0, 1.0, dim) == pytest.approx(
+            0.0, abs=1e-12)
+        # smooth: translation cools at Haff's rate and the spins keep their temperature
+        d_tr, d_rot = theory.rough_temperature_rates(1.0, 0.7, 0.8, -1.0, dim)
+        assert d_tr == pytest.approx(-theory.haff_cooling_rate_per_collision(0.8, dim))
+        assert d_rot == 0.0
+        # nearly smooth: the cooling state is one of slowly decaying spins that feed the
+        # translation, so both decay ever slower (the singular quasi-smooth limit)
+        assert theory.rough_hcs_temperature_ratio(0.8, -0.99, dim) > 100
+        assert theory.rough_hcs_cooling_rate_per_collision(0.8, -0.99, dim) < 0.01
+        # at the stationary ratio both temperatures decay at the HCS rate
+        r = theory.rough_hcs_temperature_ratio(0.85, 0.3, dim)
+        zeta = theory.rough_hcs_cooling_rate_per_collision(0.85, 0.3, dim)
+        d_tr, d_rot = theory.rough_temperature_rates(1.0, r, 0.85, 0.3, dim)
+        assert d_tr == pytest.approx(-zeta) and d_rot / r == pytest.approx(-zeta)
+        # arrays broadcast
+        assert theory.rough_hcs_temperature_ratio(0.9, np.array([0.0, 0.5]), dim).shape == (2,)
+    with pytest.raises(InvalidParameterError, match="beta"):
+        theory.rough_hcs_temperature_ratio(0.9, -1.0, 2)
+    with pytest.raises(InvalidParameterError, match="beta"):
+        theory.rough_energy_coefficients(0.9, 1.2, 3)
+
+
+def test_two_temperatures_of_maxwellian_samples():
+    rng = np.random.default_rng(3)
+    n = 20_000
+    m = rng.uniform(0.5, 2.0, n)
+    inertia = 0.4 * m * 0.25
+    v = rng.normal(size=(n, 3)) * np.sqrt(1.5 / m)[:, None]
+    w = rng.normal(size=(n, 3)) * np.sqrt(0.6 / inertia)[:, None]
+    res = rotation.two_temperatures(v, w, m, inertia, theory_ratio=0.4)
+    assert res.T_tr == pytest.approx(1.5, rel=0.02)
+    assert res.T_rot == pytest.approx(0.6, rel=0.02)
+    assert res.ratio == pytest.approx(0.4, rel=0.03)
+    assert abs(res.a2_tr) < 0.03 and abs(res.a2_rot) < 0.03
+    assert res.snapshots == 1 and np.isnan(res.T_tr_err)
+    # several snapshots: the mean and its error over snapshots
+    many = rotation.two_temperatures(np.stack([v, v]), np.stack([w, 2 * w]), m, inertia)
+    assert many.T_rot == pytest.approx(2.5 * res.T_rot) and many.snapshots == 2
+    # the 2D spins (ω_z) go with 2D velocities
+    with pytest.raises(InvalidParameterError, match="do not go with"):
+        rotation.two_temperatures(v[:, :2], w, m, inertia)
+    res.to_json()
+
+
+def equilibrium_ratio(dim, n, eta, cpp_relax, samples, seed=0):
+    """T_rot/T_tr of a perfectly rough elastic gas started without spins: the series."""
+    state = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed)
+    sim = edmd.Simulation(state, restitution=1.0, roughness=R.ConstantRoughness(1.0))
+    sim.run(collisions=int(cpp_relax * n / 2))
+    c, t_tr, t_rot = [], [], []
+    for _ in range(samples):
+        sim.run(collisions=n // 2)
+        c.append(sim.collisions_per_particle)
+        t_tr.append(sim.translational_temperature)
+        t_rot.append(sim.rotational_temperature)
+    return rotation.temperature_ratio(c, t_tr, t_rot, blocks=10)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_perfectly_rough_elastic_gas_reaches_equipartition(dim):
+    n = 400
+    res = equilibrium_ratio(dim, n, 0.2 if dim == 2 else 0.1, 20, 200, seed=dim)
+    # equipartition over the degrees of freedom: the total momentum is fixed, so translation
+    # has d (N − 1) of them, rotation f N, and T_tr = Σ m v²/(d N) falls short by (N − 1)/N
+    expected = n / (n - 1)
+    assert abs(res.mean - expected) < 4 * res.mean_err
+    assert res.mean_err < 0.02
+    # and it started far from it: the spins relax within the first collisions
+    assert equilibrium_ratio(dim, n, 0.2 if dim == 2 else 0.1, 0, 2, seed=dim).ratio[0] < 0.9
+
+
+def hcs_ratio(dim, eps, beta, n, eta, c_lo, c_hi, replicas):
+    """T_rot/T_tr in the homogeneous cooling state, averaged over c in [c_lo, c_hi] and over
+    replicas (mean and standard error over replicas), and −d ln T_tr/dc likewise. A dilute
+    gas in a small box (about 10 mean free paths), which stays homogeneous that long."""
+    r0 = theory.rough_hcs_temperature_ratio(eps, beta, dim)
+    ratios, rates = [], []
+    for rep in range(replicas):
+        state = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=100 + rep)
+        model = R.ConstantRoughness(beta)
+        inertia = model.shape_factor(dim) * 0.25
+        rng = np.random.default_rng(rep)
+        # spins drawn near the expected ratio, so that the relaxation is short
+        state.angular_velocities = rng.normal(size=state.angular_velocities.shape) * np.sqrt(
+            r0 * state.temperature / inertia)
+        sim = edmd.Simulation(state, restitution=eps, roughness=model, rescale_every=5 * n)
+        sim.run(collisions=int(c_lo * n / 2))
+        c, t_tr, t_rot = [], [], []
+        while sim.collisions_per_particle < c_hi:
+            sim.run(collisions=n // 4)
+            c.append(sim.collisions_per_particle)
+            # true temperatures: the rescaling changes only the engine's units
+            t_tr.append(sim.translational_temperature)
+            t_rot.append(sim.rotational_temperature)
+        ratios.append(np.mean(np.array(t_rot) / np.array(t_tr)))
+        rates.append(-np.polyfit(c, np.log(t_tr), 1)[0])
+    ratios, rates = np.array(ratios), np.array(rates)
+    return (ratios.mean(), ratios.std(ddof=1) / np.sqrt(replicas), rates.mean(),
+            rates.std(ddof=1) / np.sqrt(replicas))
+
+
+#: the measured HCS ratio lies up to 6 % below the Maxwellian theory (the velocity and spin
+#: distributions are not Gaussian; measured for the (ε, β) below: −5.6 … +0.6 %), while the
+#: cooling rate per collision agrees within 1 %
+HCS_TOL = 0.07
+RATE_TOL = 0.03
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hcs_temperature_ratio_against_maxwellian_theory(dim):
+    n = 500 if dim == 2 else 1000
+    eps, beta = 0.9, 0.5
+    r, r_err, rate, _ = hcs_ratio(dim, eps, beta, n, 0.02, 5, 25, 6)
+    r_th = theory.rough_hcs_temperature_ratio(eps, beta, dim)
+    assert r_err < 0.02 * r_th
+    assert abs(r / r_th - 1) < HCS_TOL
+    zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
+    assert abs(rate / zeta - 1) < RATE_TOL
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps,beta", [(0.9, 0.0), (0.8, 0.5), (0.95, -0.5), (0.7, 0.9)])
+def test_hcs_temperature_ratio_against_maxwellian_theory_more(dim, eps, beta):
+    n = 500 if dim == 2 else 1000
+    r, _, rate, _ = hcs_ratio(dim, eps, beta, n, 0.02, 5, 25, 12)
+    r_th = theory.rough_hcs_temperature_ratio(eps, beta, dim)
+    assert abs(r / r_th - 1) < HCS_TOL
+    zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
+    assert abs(rate / zeta - 1) < RATE_TOL

@@ -39,6 +39,8 @@ __all__ = [
     "a2_relaxation_rate",
     "critical_length_2d", "critical_length_dilute",
     "maxwell_boltzmann_speed_pdf", "maxwell_boltzmann_v2_pdf", "temperature_standard_error",
+    "rough_energy_coefficients", "rough_temperature_rates", "rough_hcs_temperature_ratio",
+    "rough_hcs_cooling_rate_per_collision",
 ]
 
 
@@ -576,3 +578,100 @@ def temperature_standard_error(T, n, dim):
     ta = _positive(T, "temperature T")
     na = _positive(n, "number of particles N")
     return _out(ta * np.sqrt(2.0 / (d * na)))
+
+
+# ---------------------------------------------------------------------------------------------
+# Rough particles: translational and rotational temperatures (edmd.roughness)
+# ---------------------------------------------------------------------------------------------
+#
+# Equal masses m and diameters σ, I = q m (σ/2)², constant normal (ε) and tangential (β)
+# restitution; rotational degrees of freedom f = 1 (disks) and 3 (spheres); T_tr = m ⟨v²⟩/d,
+# T_rot = I ⟨ω²⟩/f. In the Maxwellian approximation (molecular chaos; v and ω independent
+# Gaussians at T_tr and T_rot) a collision changes, on average over the collision-weighted
+# pairs, the translational energy of the pair by −a_tt T_tr + a_tr T_rot and the rotational
+# energy by a_rt T_tr − a_rr T_rot, with η_t = q (1 + β)/(2 (1 + q)):
+#
+#     a_tt = (1 − ε²) + 2 (d − 1) η_t (1 − η_t),   a_tr = a_rt = 2 (d − 1) η_t²/q,
+#     a_rr = 2 (d − 1) (η_t/q) (1 − η_t/q).
+#
+# (The collision-weighted averages are ⟨g_n²⟩ = 4 T_tr/m over the normal relative velocity and
+# (d − 1)·2 T_tr/m and (d − 1)·2 T_rot/(q m) over the tangential relative velocity of the
+# centres and of the surfaces; tests/test_rough.py checks the coefficients by a Monte-Carlo
+# average of the engine's collision rule.) With c = 2C/N collisions per particle,
+# dT_tr/dc = (−a_tt T_tr + a_tr T_rot)/d and dT_rot/dc = (a_rt T_tr − a_rr T_rot)/f. In 3D,
+# with ω_c = (4/3) G √T_tr, these are the equations of Huthmann & Zippelius, Phys. Rev. E 56,
+# R6275 (1997) and Luding, Huthmann, McNamara & Zippelius, Phys. Rev. E 58, 3416 (1998):
+# dT_tr/dt = G (−A T_tr^(3/2) + B T_tr^(1/2) T_rot), dT_rot/dt = G (B T_tr^(3/2) −
+# C T_tr^(1/2) T_rot), A = (1 − ε²)/4 + η_t (1 − η_t), B = η_t²/q, C = (η_t/q)(1 − η_t/q);
+# the 2D ones follow with d = 2, f = 1 (the form for d_t translational and d_r rotational
+# degrees of freedom: Megías & Santos, arXiv:2303.00057 (2023)).
+
+def _beta(beta) -> np.ndarray:
+    a = _arr(beta, "tangential restitution beta")
+    if not ((a >= -1.0) & (a <= 1.0)).all():
+        raise InvalidParameterError(
+            f"tangential restitution beta must lie in [-1, 1] (-1 smooth, +1 perfectly rough), "
+            f"got {beta!r}")
+    return a
+
+
+def _inertia(q, d: int) -> np.ndarray:
+    if q is None:
+        return np.asarray(0.5 if d == 2 else 0.4)
+    return _positive(q, "inertia factor q")
+
+
+def rough_energy_coefficients(eps, beta, dim, q=None):
+    """(a_tt, a_tr, a_rt, a_rr): the mean change of a colliding pair's translational energy,
+    −a_tt T_tr + a_tr T_rot, and of its rotational energy, a_rt T_tr − a_rr T_rot, per
+    collision (Maxwellian approximation; equal masses and diameters; q of I = q m (σ/2)²,
+    default 1/2 in 2D and 2/5 in 3D). Dimensionless. Source: the block comment above
+    (Huthmann & Zippelius 1997; Luding et al. 1998)."""
+    d = _dim(dim)
+    e, b, k = _eps(eps), _beta(beta), _inertia(q, d)
+    h = k * (1.0 + b) / (2.0 * (1.0 + k))
+    a_tt = (1.0 - e**2) + 2.0 * (d - 1) * h * (1.0 - h)
+    a_tr = 2.0 * (d - 1) * h**2 / k
+    a_rr = 2.0 * (d - 1) * (h / k) * (1.0 - h / k)
+    a_tt, a_tr, a_rr = np.broadcast_arrays(a_tt, a_tr, a_rr)
+    return _out(a_tt), _out(a_tr), _out(a_tr), _out(a_rr)
+
+
+def rough_temperature_rates(T_tr, T_rot, eps, beta, dim, q=None):
+    """(dT_tr/dc, dT_rot/dc): the rates of change of the translational and rotational
+    temperatures per collision per particle (c = 2C/N) of a homogeneous gas of rough particles
+    in the Maxwellian approximation; f = 1 (2D), 3 (3D) rotational degrees of freedom.
+    Multiply by the collision frequency ω (:func:`enskog_collision_frequency`) for d/dt.
+    Units of T. Source: the block comment above."""
+    d = _dim(dim)
+    f = 1 if d == 2 else 3
+    t, w = _arr(T_tr, "T_tr"), _arr(T_rot, "T_rot")
+    a_tt, a_tr, a_rt, a_rr = rough_energy_coefficients(eps, beta, d, q)
+    return _out((-a_tt * t + a_tr * w) / d), _out((a_rt * t - a_rr * w) / f)
+
+
+def rough_hcs_temperature_ratio(eps, beta, dim, q=None):
+    """r = T_rot/T_tr in the homogeneous cooling state of rough particles (Maxwellian
+    approximation): the positive root of (a_tr/d) r² + (a_rr/f − a_tt/d) r − a_rt/f = 0, where
+    both temperatures decay at the same rate. r = 1 for ε = β = 1 (equipartition); β = −1
+    (smooth) has no such state (the spins never change) and is refused. Dimensionless.
+    Source: the block comment above; Luding et al., Phys. Rev. E 58, 3416 (1998) in 3D."""
+    d = _dim(dim)
+    f = 1 if d == 2 else 3
+    if np.any(_beta(beta) <= -1.0):
+        raise InvalidParameterError("beta = -1 (smooth) has no two-temperature cooling state: "
+                                    "the spins never change; give beta > -1")
+    a_tt, a_tr, a_rt, a_rr = (np.asarray(x) for x in rough_energy_coefficients(eps, beta, d, q))
+    a2, a1, a0 = a_tr / d, a_rr / f - a_tt / d, -a_rt / f
+    return _out((-a1 + np.sqrt(a1 * a1 - 4.0 * a2 * a0)) / (2.0 * a2))
+
+
+def rough_hcs_cooling_rate_per_collision(eps, beta, dim, q=None):
+    """−d ln T/dc (c = 2C/N) of both temperatures in the homogeneous cooling state of rough
+    particles (Maxwellian approximation): (a_tt − a_tr r)/d with r the temperature ratio.
+    Reduces to (1 − ε²)/d (:func:`haff_cooling_rate_per_collision`) as β → −1. Dimensionless.
+    Source: the block comment above."""
+    d = _dim(dim)
+    a_tt, a_tr, _, _ = (np.asarray(x) for x in rough_energy_coefficients(eps, beta, d, q))
+    r = np.asarray(rough_hcs_temperature_ratio(eps, beta, d, q))
+    return _out((a_tt - a_tr * r) / d)
