@@ -531,3 +531,21 @@ def test_hcs_temperature_ratio_against_maxwellian_theory_more(dim, eps, beta):
     assert abs(r / r_th - 1) < HCS_TOL
     zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
     assert abs(rate / zeta - 1) < RATE_TOL
+
+
+def test_random_states_can_spin():
+    plain = edmd.State.random(n=50, dim=3, packing_fraction=0.1, seed=4)
+    st = edmd.State.random(n=50, dim=3, packing_fraction=0.1, seed=4, spin_temperature=0.3,
+                           inertia=0.25, masses=2.0)
+    np.testing.assert_array_equal(st.positions, plain.positions)
+    sim = edmd.Simulation(st, roughness=R.ConstantRoughness(0.5, inertia=0.25))
+    assert sim.rotational_temperature == pytest.approx(0.3)
+    again = edmd.State.random(n=50, dim=3, packing_fraction=0.1, seed=4, spin_temperature=0.3,
+                              inertia=0.25, masses=2.0)
+    np.testing.assert_array_equal(again.angular_velocities, st.angular_velocities)
+    assert edmd.State.random(n=20, dim=2, packing_fraction=0.1, seed=1,
+                             spin_temperature=1.0).angular_velocities.shape == (20, 1)
+    with pytest.raises(InvalidStateError, match="spin_temperature"):
+        edmd.State.random(n=20, dim=2, packing_fraction=0.1, spin_temperature=-1.0)
+    with pytest.raises(InvalidParameterError, match="inertia"):
+        edmd.State.random(n=20, dim=2, packing_fraction=0.1, spin_temperature=1.0, inertia=0)

@@ -328,7 +328,7 @@ class Simulation:
         if np.any(ncell < 3):
             raise InvalidParameterError("the box needs at least 3 cells per axis")  # State checks this
         ncells = int(np.prod(ncell))
-        require_memory(simulation_bytes(n, dim, ncells, capacity),
+        require_memory(simulation_bytes(n, dim, ncells, capacity, rough),
                        f"a Simulation of {n} particles in {dim}D")
         if max(n, ncells) >= np.iinfo(_INDEX).max:
             raise InvalidParameterError(

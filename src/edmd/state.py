@@ -89,6 +89,25 @@ def _spins(x, n, dim) -> np.ndarray:
     return a
 
 
+def _random_spins(state, spin_temperature, inertia, seed) -> np.ndarray:
+    """Gaussian spins of ``state``'s particles at rotational temperature ``spin_temperature``
+    exactly, I = q m (σ/2)² (q = ``inertia``, default that of uniform disks or spheres)."""
+    from .roughness import DEFAULT_INERTIA, _check_inertia
+
+    t = spin_temperature
+    if isinstance(t, bool) or not (isinstance(t, (int, float)) and math.isfinite(t) and t > 0):
+        raise InvalidStateError(f"spin_temperature must be a positive finite number, got {t!r}")
+    q = _check_inertia(inertia)
+    q = DEFAULT_INERTIA[state.dim] if q is None else q
+    f = 1 if state.dim == 2 else 3
+    moment = q * state.masses * (0.5 * state.diameters) ** 2
+    # a third stream of the seed: the first two place the particles and draw the velocities
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+    w = rng.normal(size=(state.n, f)) / np.sqrt(moment)[:, None]
+    w *= math.sqrt(t * f * state.n / np.sum(moment[:, None] * w * w))
+    return w
+
+
 class State:
     """N hard particles in a periodic box. All arrays are float64 copies.
 
@@ -263,7 +282,8 @@ class State:
     def random(cls, n: int, dim: int = 2, *, packing_fraction: float | None = None,
                box=None, temperature: float = 1.0, diameters=1.0, masses=1.0, seed=None,
                velocity_distribution: str = "maxwell", method: str = "auto",
-               melt: float | None = None, allow_large: bool = False, walls="") -> "State":
+               melt: float | None = None, allow_large: bool = False, walls="",
+               spin_temperature: float | None = None, inertia: float | None = None) -> "State":
         """N non-overlapping particles at random positions with random velocities.
 
         Give exactly one of ``packing_fraction`` (the box is cubic/square) or ``box``.
@@ -284,6 +304,12 @@ class State:
         inside both ends of those axes (in a periodic box shorter by one diameter, melted
         there, and shifted in), so that a Simulation with walls on them accepts the state.
 
+        ``spin_temperature`` gives the particles Gaussian angular velocities (for rough runs,
+        :mod:`edmd.roughness`) with rotational temperature Σ I ω²/(f N) equal to it exactly
+        (f = 1 in 2D, 3 in 3D), I = ``inertia`` × m (σ/2)² (default 1/2 in 2D, 2/5 in 3D: use
+        the roughness model's); the positions and velocities are those of the same seed
+        without spins. Default: no spins.
+
         A system that needs more memory than the machine has available (about 160 B per
         particle in 2D by RSA, 440 B from a melted lattice; :mod:`edmd.engine.validate`) is
         refused at once; ``allow_large=True`` (or the environment variable EDMD_ALLOW_LARGE=1)
@@ -295,8 +321,12 @@ class State:
         if dim not in (2, 3):
             raise InvalidStateError(f"dim must be 2 or 3, got {dim!r}")
         with _validate.allow_large(allow_large):
-            return cls._random(n, dim, packing_fraction, box, temperature, diameters, masses,
-                               seed, velocity_distribution, method, melt, _wall_axes(walls, dim))
+            state = cls._random(n, dim, packing_fraction, box, temperature, diameters, masses,
+                                seed, velocity_distribution, method, melt,
+                                _wall_axes(walls, dim))
+        if spin_temperature is not None:
+            state._spins = _random_spins(state, spin_temperature, inertia, seed)
+        return state
 
     @classmethod
     def _random(cls, n, dim, packing_fraction, box, temperature, diameters, masses, seed,

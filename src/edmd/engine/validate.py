@@ -592,10 +592,10 @@ ALLOW_LARGE_ENV = "EDMD_ALLOW_LARGE"
 _allowed = contextvars.ContextVar("edmd_allow_large", default=False)
 
 
-def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
+def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0, rough: bool = False) -> int:
     """Bytes of the engine arrays of :data:`~edmd.engine.state.FIELDS` for n particles in
-    ``cells`` cells (about 185 B per particle in 2D)."""
-    size = sizes(n, dim, cells, capacity)
+    ``cells`` cells (about 185 B per particle in 2D; rough particles add 24 B of spins)."""
+    size = sizes(n, dim, cells, capacity, rough=rough)
     total = 0
     for f in FIELDS:
         count = 1
@@ -605,10 +605,10 @@ def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
     return total
 
 
-def simulation_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
+def simulation_bytes(n: int, dim: int, cells: int, capacity: int = 0, rough: bool = False) -> int:
     """Peak bytes of building a Simulation of n particles (its State not counted; ``capacity``
-    the neighbour lists', 0 in the cell scheme)."""
-    return engine_bytes(n, dim, cells, capacity) + BUILD_BYTES[dim] * n
+    the neighbour lists', 0 in the cell scheme; ``rough`` with spins)."""
+    return engine_bytes(n, dim, cells, capacity, rough) + BUILD_BYTES[dim] * n
 
 
 def random_state_bytes(n: int, dim: int, method: str = "rsa") -> int:
