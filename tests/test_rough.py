@@ -46,10 +46,13 @@ def test_models_validate_lower_and_round_trip():
     assert R.KIND_CONSTANT == C.ROUGH_CONSTANT
     assert R.Smooth().lower(3).shape == (C.N_ROUGH,)
     m = R.ConstantRoughness(0.5)
-    assert m.lower(2).tolist() == [1.0, 0.5, 0.5]
-    assert m.lower(3).tolist() == [1.0, 0.5, 0.4]
-    assert R.ConstantRoughness(0.5, inertia=0.3).lower(3).tolist() == [1.0, 0.5, 0.3]
-    for model in (R.Smooth(), m, R.ConstantRoughness(-1.0, inertia=0.25)):
+    assert m.lower(2).tolist() == [1.0, 0.5, 0.5, 0.0]
+    assert m.lower(3).tolist() == [1.0, 0.5, 0.4, 0.0]
+    assert R.ConstantRoughness(0.5, inertia=0.3).lower(3).tolist() == [1.0, 0.5, 0.3, 0.0]
+    assert R.KIND_WALTON == C.ROUGH_WALTON
+    assert R.Walton(0.2, beta=0.6).lower(2).tolist() == [2.0, 0.6, 0.5, 0.2]
+    for model in (R.Smooth(), m, R.ConstantRoughness(-1.0, inertia=0.25),
+                  R.Walton(0.3, beta=0.4, inertia=0.3)):
         assert R.from_dict(model.to_dict()) == model
     assert R.from_dict(None) == R.Smooth()
     assert R.as_roughness(None) == R.Smooth()
@@ -60,10 +63,15 @@ def test_models_validate_lower_and_round_trip():
     for bad in (0.0, -0.4, float("inf")):
         with pytest.raises(InvalidParameterError, match="inertia"):
             R.ConstantRoughness(0.5, inertia=bad)
+    for bad in (-0.1, float("nan"), "x"):
+        with pytest.raises(InvalidParameterError, match="friction"):
+            R.Walton(bad)
+    with pytest.raises(InvalidParameterError, match="beta"):
+        R.Walton(0.3, beta=2.0)
     with pytest.raises(InvalidParameterError, match="bool"):
         R.as_roughness(True)
     with pytest.raises(InvalidParameterError, match="unknown roughness model"):
-        R.from_dict({"kind": "walton"})
+        R.from_dict({"kind": "coulomb"})
 
 
 def test_state_spins_are_validated():
@@ -549,3 +557,32 @@ def test_random_states_can_spin():
         edmd.State.random(n=20, dim=2, packing_fraction=0.1, spin_temperature=-1.0)
     with pytest.raises(InvalidParameterError, match="inertia"):
         edmd.State.random(n=20, dim=2, packing_fraction=0.1, spin_temperature=1.0, inertia=0)
+
+
+def test_walton_sticks_head_on_and_slides_grazing():
+    model = R.Walton(0.25, beta=0.8)
+    q = model.shape_factor(3)
+    # head-on (small |g_t|): sticking, β0
+    assert model.tangential(1.0, 0.01, eps=0.9, dim=3) == 0.8
+    # grazing: on the Coulomb bound, the tangential impulse is μ × the normal one
+    beta = model.tangential(0.05, 2.0, eps=0.9, dim=3)
+    assert beta < 0.8
+    mu_ij = 0.5
+    assert (1 + beta) * mu_ij * q / (1 + q) * 2.0 == pytest.approx(0.25 * (1 + 0.9) * mu_ij * 0.05)
+    assert R.Walton(0.0, beta=0.8).tangential(1.0, 1.0, eps=1.0) == -1.0  # μ = 0: smooth
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_walton_engine_matches_oracle(dim):
+    n, collisions = 100, 150
+    state = rough_state(dim, n, seed=41 + dim)
+    # a friction at which both sticking and sliding collisions happen
+    model = R.Walton(0.15, beta=0.6)
+    ref = reference.run(state, restitution=0.85, collisions=collisions, roughness=model)
+    sim = edmd.Simulation(state, restitution=0.85, roughness=model).run(collisions=collisions)
+    assert sim.time == pytest.approx(ref.time, rel=1e-9, abs=1e-9)
+    np.testing.assert_allclose(sim.state.velocities, ref.state.velocities, rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_allclose(sim.angular_velocities, ref.state.angular_velocities,
+                               rtol=1e-9, atol=1e-9)
+    assert sim.dissipated_energy == pytest.approx(ref.dissipated, rel=1e-9, abs=1e-9)

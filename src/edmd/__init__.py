@@ -9,7 +9,7 @@ from .driving import Andersen, WhiteNoise
 from .errors import (CheckpointError, EdmdError, InelasticCollapseError, InvalidParameterError,
                      InvalidStateError, SimulationError)
 from .restitution import TC, Constant, Viscoelastic
-from .roughness import ConstantRoughness, Smooth
+from .roughness import ConstantRoughness, Smooth, Walton
 from .state import State
 
 __version__ = "0.1.0"
@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 __all__ = [
     "State", "Simulation", "restitution", "Constant", "TC", "Viscoelastic",
     "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "WhiteNoise",
-    "Andersen", "roughness", "Smooth", "ConstantRoughness",
+    "Andersen", "roughness", "Smooth", "ConstantRoughness", "Walton",
     "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
     "SimulationError", "InelasticCollapseError", "__version__",
 ]

@@ -173,7 +173,7 @@ def _rough_collision(i, j, e, g, eps, rough_model, v, omega, m, radius, inertia)
     arm_i, arm_j = -radius[i] * n3, radius[j] * n3  # from each centre to the contact point
     u = (vi + np.cross(omega[i], arm_i)) - (vj + np.cross(omega[j], arm_j))
     u_t = u - (u @ n3) * n3
-    beta = rough_model.tangential(abs(g), float(np.sqrt(u_t @ u_t)))
+    beta = rough_model.tangential(abs(g), float(np.sqrt(u_t @ u_t)), eps, dim)
     mobility = 1.0 / m[i] + 1.0 / m[j] + radius[i] ** 2 / inertia[i] + radius[j] ** 2 / inertia[j]
     mu = m[i] * m[j] / (m[i] + m[j])
     dp = -(1.0 + eps) * mu * g * n3 - (1.0 + beta) * u_t / mobility

@@ -31,6 +31,7 @@ from .errors import InvalidParameterError, from_tagged_dict
 #: the lowered array.
 KIND_SMOOTH = 0
 KIND_CONSTANT = 1
+KIND_WALTON = 2
 
 #: Default shape factor q of I = q m (σ/2)², per dimension: uniform disks and spheres.
 DEFAULT_INERTIA = {2: 0.5, 3: 0.4}
@@ -53,14 +54,29 @@ def _check_inertia(q) -> float | None:
     return q
 
 
+def _check_beta(beta) -> float:
+    try:
+        b = float(beta)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"tangential restitution beta must be a number in [-1, 1], got {beta!r}") from None
+    if not (-1.0 <= b <= 1.0):  # also rejects NaN
+        raise InvalidParameterError(
+            f"tangential restitution beta must lie in [-1, 1] (-1 smooth, +1 perfectly rough), "
+            f"got {b}")
+    return b
+
+
 class RoughnessModel:
     """Base class. Subclasses implement :meth:`tangential`, :meth:`lower` and :meth:`to_dict`."""
 
     #: False only for :class:`Smooth`: a run with a rough model carries spins
     rough = True
 
-    def tangential(self, g_normal: float, g_tangential: float) -> float:  # pragma: no cover
-        """β of one collision with normal and tangential contact speeds (magnitudes)."""
+    def tangential(self, g_normal: float, g_tangential: float, eps: float = 1.0,
+                   dim: int = 3) -> float:  # pragma: no cover - abstract
+        """β of one collision with normal and tangential contact speeds |g_n|, |g_t| (before
+        it) and normal restitution ``eps``."""
         raise NotImplementedError
 
     def shape_factor(self, dim: int) -> float:
@@ -68,7 +84,7 @@ class RoughnessModel:
         return DEFAULT_INERTIA[dim]
 
     def lower(self, dim: int) -> np.ndarray:  # pragma: no cover - abstract
-        """The (3,) float64 array the engine reads: kind, β, q."""
+        """The (4,) float64 array the engine reads: kind, β (β0), q, μ."""
         raise NotImplementedError
 
     def to_dict(self) -> dict:  # pragma: no cover - abstract
@@ -83,11 +99,11 @@ class Smooth(RoughnessModel):
 
     rough = False
 
-    def tangential(self, g_normal=0.0, g_tangential=0.0):
+    def tangential(self, g_normal=0.0, g_tangential=0.0, eps=1.0, dim=3):
         return -1.0
 
     def lower(self, dim):
-        return np.array([float(KIND_SMOOTH), -1.0, 0.0])
+        return np.array([float(KIND_SMOOTH), -1.0, 0.0, 0.0])
 
     def to_dict(self):
         return {"kind": "smooth"}
@@ -104,30 +120,70 @@ class ConstantRoughness(RoughnessModel):
     inertia: float | None = None
 
     def __post_init__(self):
-        try:
-            beta = float(self.beta)
-        except (TypeError, ValueError):
-            raise InvalidParameterError(
-                f"tangential restitution beta must be a number in [-1, 1], got {self.beta!r}"
-            ) from None
-        if not (-1.0 <= beta <= 1.0):  # also rejects NaN
-            raise InvalidParameterError(
-                f"tangential restitution beta must lie in [-1, 1] (-1 smooth, +1 perfectly "
-                f"rough), got {beta}")
-        object.__setattr__(self, "beta", beta)
+        object.__setattr__(self, "beta", _check_beta(self.beta))
         object.__setattr__(self, "inertia", _check_inertia(self.inertia))
 
-    def tangential(self, g_normal=0.0, g_tangential=0.0):
+    def tangential(self, g_normal=0.0, g_tangential=0.0, eps=1.0, dim=3):
         return self.beta
 
     def shape_factor(self, dim):
         return DEFAULT_INERTIA[dim] if self.inertia is None else self.inertia
 
     def lower(self, dim):
-        return np.array([float(KIND_CONSTANT), self.beta, self.shape_factor(dim)])
+        return np.array([float(KIND_CONSTANT), self.beta, self.shape_factor(dim), 0.0])
 
     def to_dict(self):
         return {"kind": "constant", "beta": self.beta, "inertia": self.inertia}
+
+
+@dataclass(frozen=True)
+class Walton(RoughnessModel):
+    """Walton's model of Coulomb friction (Walton & Braun, J. Rheol. 30, 949 (1986); as used
+    e.g. by Luding et al., Phys. Rev. E 58, 3416 (1998)): a collision sticks, with tangential
+    restitution ``beta`` (β0), unless the tangential impulse that needs exceeds ``friction``
+    (μ) times the normal impulse; then the contact slides and the tangential impulse is μ times
+    the normal one. With the impulses of :mod:`edmd.engine.collide` that is
+
+        β = min(β0, −1 + μ (1 + ε) (1 + 1/q) |g_n|/|g_t|),
+
+    g_n and g_t the normal and tangential relative velocities of the contact points before the
+    collision: grazing impacts slide, head-on ones stick. μ = 0 is smooth, μ → ∞ the constant
+    β0. ``inertia`` as for :class:`ConstantRoughness`."""
+
+    friction: float = 0.5
+    beta: float = 1.0
+    inertia: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "beta", _check_beta(self.beta))
+        object.__setattr__(self, "inertia", _check_inertia(self.inertia))
+        try:
+            mu = float(self.friction)
+        except (TypeError, ValueError):
+            mu = math.nan
+        if not (mu >= 0 and math.isfinite(mu)):
+            raise InvalidParameterError(
+                f"friction coefficient mu must be finite and >= 0 (0 = smooth), got "
+                f"{self.friction!r}")
+        object.__setattr__(self, "friction", mu)
+
+    def shape_factor(self, dim):
+        return DEFAULT_INERTIA[dim] if self.inertia is None else self.inertia
+
+    def tangential(self, g_normal=0.0, g_tangential=0.0, eps=1.0, dim=3):
+        if g_tangential <= 0.0:
+            return self.beta
+        q = self.shape_factor(dim)
+        sliding = -1.0 + self.friction * (1.0 + eps) * (1.0 + 1.0 / q) * abs(g_normal) \
+            / g_tangential
+        return min(self.beta, sliding)
+
+    def lower(self, dim):
+        return np.array([float(KIND_WALTON), self.beta, self.shape_factor(dim), self.friction])
+
+    def to_dict(self):
+        return {"kind": "walton", "beta": self.beta, "friction": self.friction,
+                "inertia": self.inertia}
 
 
 def as_roughness(roughness) -> RoughnessModel:
@@ -147,5 +203,5 @@ def from_dict(d: dict | None) -> RoughnessModel:
     mean)."""
     if d is None:
         return Smooth()
-    return from_tagged_dict(d, "kind", {"smooth": Smooth, "constant": ConstantRoughness},
-                            "roughness model")
+    return from_tagged_dict(d, "kind", {"smooth": Smooth, "constant": ConstantRoughness,
+                                        "walton": Walton}, "roughness model")

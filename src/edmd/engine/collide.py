@@ -21,11 +21,13 @@ KIND_TC = 1
 KIND_VISCOELASTIC = 2
 #: length of a lowered model's parameter array (eps, t_c, the viscoelastic constant)
 N_PARAMS = 3
-#: roughness kinds (edmd.roughness, the first entry of the lowered array: kind, β, q)
+#: roughness kinds (edmd.roughness, the first entry of the lowered array: kind, β (β0), q,
+#: the friction coefficient μ of Walton's model)
 ROUGH_SMOOTH = 0
 ROUGH_CONSTANT = 1
+ROUGH_WALTON = 2
 #: length of a lowered roughness model's array
-N_ROUGH = 3
+N_ROUGH = 4
 C1 = 1.15344
 C2 = 0.6 * 1.15344 * 1.15344
 
@@ -100,6 +102,16 @@ def collide(i, j, particles, box, model, inv_scale, since_i, since_j):
     return True, virial, lost
 
 
+@kernel(inline="always")
+def walton_beta(beta0, friction, eps, q, g, tt):
+    """β of Walton's model (edmd.roughness.Walton) for normal contact speed |g| and squared
+    tangential contact speed ``tt`` > 0: β0 while the tangential impulse the contact needs,
+    (1 + β0) μ_ij q/(1 + q) |g_t|, stays within the Coulomb bound ``friction`` × the normal
+    impulse (1 + ε) μ_ij |g| (sticking), else the β that puts it on the bound (sliding)."""
+    sliding = -1.0 + friction * (1.0 + eps) * (1.0 + 1.0 / q) * abs(g) / np.sqrt(tt)
+    return beta0 if beta0 < sliding else sliding
+
+
 @kernel()
 def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale):
     """The collision of rough particles i and j with unit normal n = (e0, e1, e2) (from j to i),
@@ -122,7 +134,8 @@ def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale
 
         ΔE = −(1 − ε²) μ g²/2 − (1 − β²) μ q/(1 + q) |g_t|²/2,
 
-    the energy "lost" returned (true units). β = −1 leaves the spins and the tangential motion
+    the energy "lost" returned (true units). Walton's model takes β of each collision from
+    :func:`walton_beta`. β = −1 leaves the spins and the tangential motion
     alone, and the normal update is the same arithmetic as the smooth rule's (bit for bit).
     In 2D the spins are ω_z (column 2), n and g_t in the plane, so n × Δp is along z.
     """
@@ -152,7 +165,11 @@ def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale
     t0 = c0 - g * e0
     t1 = c1 - g * e1
     t2 = c2 - g * e2
-    kt = (1.0 + roughness[1]) * mu * q / (1.0 + q)
+    tt = t0 * t0 + t1 * t1 + t2 * t2
+    beta = roughness[1]
+    if roughness[0] == ROUGH_WALTON and tt > 0.0:
+        beta = walton_beta(beta, roughness[3], eps, q, g, tt)
+    kt = (1.0 + beta) * mu * q / (1.0 + q)
     P[i, V] -= ai * e0
     P[i, V + 1] -= ai * e1
     P[j, V] += aj * e0
@@ -184,7 +201,5 @@ def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale
     spin[j, 2] += fj * x2
     virial = 0.5 * (P[i, D] + P[j, D]) * (-J) * inv_scale
     lost = 0.5 * (1.0 - eps * eps) * mu * g * g * inv_scale * inv_scale
-    tt = t0 * t0 + t1 * t1 + t2 * t2
-    lost += 0.5 * (1.0 - roughness[1] * roughness[1]) * mu * q / (1.0 + q) * tt \
-        * inv_scale * inv_scale
+    lost += 0.5 * (1.0 - beta * beta) * mu * q / (1.0 + q) * tt * inv_scale * inv_scale
     return True, virial, lost

@@ -55,7 +55,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
-from .collide import ROUGH_CONSTANT, ROUGH_SMOOTH
+from .collide import ROUGH_CONSTANT, ROUGH_SMOOTH, ROUGH_WALTON
 from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, WALL_CODE
 from .queue import ID, KEY, QOFF
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
@@ -461,18 +461,18 @@ def _model(a, n, dim):
 
 
 def _roughness(a, n, dim):
-    """The lowered roughness model (edmd.roughness: kind, β, q) and the spins it needs: rows
-    exactly when the kind is rough, finite, ω_z only in 2D."""
+    """The lowered roughness model (edmd.roughness: kind, β, q, μ) and the spins it needs:
+    rows exactly when the kind is rough, finite, ω_z only in 2D."""
     rough, spin = a["roughness"], a["spin"]
     p = _finite("roughness", rough, " (roughness model parameters)") or _finite("spin", spin.reshape(-1))
     if p:
         return p
     kind = rough[0]
-    if kind not in (ROUGH_SMOOTH, ROUGH_CONSTANT):
+    if kind not in (ROUGH_SMOOTH, ROUGH_CONSTANT, ROUGH_WALTON):
         return f"array 'roughness' = {rough.tolist()}: unknown roughness kind {kind}"
-    if kind != ROUGH_SMOOTH and not (-1 <= rough[1] <= 1 and rough[2] > 0):
-        return (f"array 'roughness' = {rough.tolist()}: a rough model has beta in [-1, 1] and "
-                "a positive inertia factor q")
+    if kind != ROUGH_SMOOTH and not (-1 <= rough[1] <= 1 and rough[2] > 0 and rough[3] >= 0):
+        return (f"array 'roughness' = {rough.tolist()}: a rough model has beta in [-1, 1], "
+                "a positive inertia factor q and a friction coefficient >= 0")
     if (kind != ROUGH_SMOOTH) != (spin.shape[0] > 0):
         return (f"array 'spin' has {spin.shape[0]} rows, but the roughness kind {kind} needs "
                 f"{n if kind != ROUGH_SMOOTH else 0}")
