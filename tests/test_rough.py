@@ -258,6 +258,22 @@ def test_rescaling_keeps_spins_in_true_units():
                                                           rel=1e-6)
 
 
+def test_the_engines_energy_sum_holds_the_spins_through_rescaling():
+    # the sum sets the collapse detector's speed scale: were it translational only after a
+    # rescaling, the rotational losses would drive it negative in a rough cooling run
+    from edmd.engine import state as E
+
+    state = rough_state(3, 120, seed=6, poly=False, spin=3.0)
+    for every in (None, 300):
+        sim = edmd.Simulation(state, restitution=0.8, roughness=0.9, rescale_every=every)
+        sim.run(collisions=1000)
+        s = sim.velocity_scale
+        w = sim.angular_velocities
+        total = (sim.state.kinetic_energy
+                 + 0.5 * np.sum(sim.moments_of_inertia * np.sum(w * w, axis=1))) * s * s
+        assert sim._a["fs"][E.ENERGY] == pytest.approx(total, rel=1e-9)
+
+
 def test_resort_moves_the_spins_with_their_particles():
     state = rough_state(2, 200, seed=12)
     a = edmd.Simulation(state, restitution=0.9, roughness=0.5).run(collisions=4000)

@@ -17,7 +17,7 @@ from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, dispatch, listed
 from .geometry import advance, wrap_into_box, wrap_particle
 from .gravity import to_lab
 from .jit import kernel
-from .layout import T, V, X
+from .layout import D, T, V, X
 from .neighbours import build_all
 from .predict import predict_event
 from .prefetch import prefetch
@@ -115,8 +115,9 @@ def read_state(par, grid, sc, pos, vel, img):
 
 
 @kernel()
-def rescale(target_temperature, par, dim, sc):
-    """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``.
+def rescale(target_temperature, par, dim, sc, q):
+    """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``
+    (and the spins of rough particles by the same factor; ``q`` their inertia factor).
 
     S is multiplied by the factor, so true velocities (engine / S) and true time are unchanged
     by the operation itself. All particles must be synchronised (call :func:`rebase` first) and
@@ -144,11 +145,16 @@ def rescale(target_temperature, par, dim, sc):
             P[i, V + k] *= f
     # spins are in engine units too (S × true ones); no rows for smooth particles
     spin = par.spin
+    rot = 0.0
     for i in range(spin.shape[0]):
+        w2 = 0.0
         for k in range(3):
             spin[i, k] *= f
+            w2 += spin[i, k] * spin[i, k]
+        rot += q * mass[i] * (0.5 * P[i, D]) ** 2 * w2
     fs[SCALE] *= f
-    fs[ENERGY] = 0.5 * e2 * f * f
+    # the energy sum holds the spins' energy too, as collisions take their losses from both
+    fs[ENERGY] = 0.5 * e2 * f * f + 0.5 * rot
     sc.ist[RESCALES] += 1
 
 
@@ -224,7 +230,7 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
             nc = ist[COLLISIONS]
             if rescale_every > 0 and nc % rescale_every == 0:
                 rebase(te, par, grid, cal, sc, ev)
-                rescale(lim.rescale_temperature, par, dim, sc)
+                rescale(lim.rescale_temperature, par, dim, sc, model.roughness[2])
                 predict_all(0.0, par, grid, nb, ev, cal)
                 continue
             if rebase_every > 0 and nc % rebase_every == 0:
