@@ -6,7 +6,8 @@ lost is (1 − ε²) μ g²/2. (The original study's eqs. (2)–(3) carry a stra
 v₂'.)
 
 Rough particles (:func:`collide_rough`; a lowered roughness model of a kind other than
-ROUGH_SMOOTH) add the tangential rule of a constant coefficient β; see its docstring.
+ROUGH_SMOOTH) add a tangential rule: a constant coefficient β or Walton's Coulomb friction
+(:func:`walton_beta`); see :func:`collide_rough`.
 """
 
 import numpy as np
