@@ -3,7 +3,7 @@
 Units: k_B = 1; T = Σ m (v − V_cm)² / (d N). See the README for a tour.
 """
 
-from . import boundary, restitution
+from . import boundary, restitution, roughness
 from .boundary import Boundaries, SawtoothWall, SinusoidalWall, ThermalWall, Wall
 from .driving import Andersen, WhiteNoise
 from .errors import (
@@ -23,6 +23,7 @@ from .errors import (
     ViewError,
 )
 from .restitution import TC, Constant, Viscoelastic
+from .roughness import ConstantRoughness, Smooth, Walton
 from .state import State
 
 __version__ = "0.1.0"
@@ -30,8 +31,7 @@ __version__ = "0.1.0"
 __all__ = [
     "State", "Simulation", "restitution", "Constant", "TC", "Viscoelastic",
     "boundary", "Boundaries", "Wall", "ThermalWall", "SawtoothWall", "SinusoidalWall",
-    "WhiteNoise",
-    "Andersen",
+    "WhiteNoise", "Andersen", "roughness", "Smooth", "ConstantRoughness", "Walton",
     "EdmdError", "InvalidStateError", "InvalidParameterError", "CheckpointError",
     "SimulationError", "InelasticCollapseError", "ConfigError", "RunUsageError", "OutputError",
     "AnalysisError", "MovieError", "SweepError", "TrajectoryError", "ViewError", "__version__",

@@ -103,6 +103,39 @@ def wrap(positions: np.ndarray, box: np.ndarray) -> np.ndarray:
     return p
 
 
+def _spins(x, n, dim) -> np.ndarray:
+    """Angular velocities as a validated float64 copy of shape (N, 1) (2D) or (N, 3) (3D)."""
+    a = _as_float_array(x, "angular_velocities")
+    want = (n, 1 if dim == 2 else 3)
+    if dim == 2 and a.shape == (n,):
+        a = a.reshape(n, 1)  # one number per disk is unambiguous: ω_z
+    if a.shape != want:
+        raise InvalidStateError(
+            f"angular_velocities must have shape {want} in {dim}D ("
+            + ("ω_z of each disk" if dim == 2 else "ω_x, ω_y, ω_z of each sphere")
+            + f"), got {a.shape}")
+    return a
+
+
+def _random_spins(state, spin_temperature, inertia, seed) -> np.ndarray:
+    """Gaussian spins of ``state``'s particles at rotational temperature ``spin_temperature``
+    exactly, I = q m (σ/2)² (q = ``inertia``, default that of uniform disks or spheres)."""
+    from .roughness import DEFAULT_INERTIA, _check_inertia
+
+    t = spin_temperature
+    if isinstance(t, bool) or not (isinstance(t, (int, float)) and math.isfinite(t) and t > 0):
+        raise InvalidStateError(f"spin_temperature must be a positive finite number, got {t!r}")
+    q = _check_inertia(inertia)
+    q = DEFAULT_INERTIA[state.dim] if q is None else q
+    f = 1 if state.dim == 2 else 3
+    moment = q * state.masses * (0.5 * state.diameters) ** 2
+    # a third stream of the seed: the first two place the particles and draw the velocities
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+    w = rng.normal(size=(state.n, f)) / np.sqrt(moment)[:, None]
+    w *= math.sqrt(t * f * state.n / np.sum(moment[:, None] * w * w))
+    return w
+
+
 class State:
     """N hard particles in a periodic box. All arrays are float64 copies.
 
@@ -114,10 +147,13 @@ class State:
     diameters, masses : scalar or (N,) array, positive
     images : optional (N, d) int array of periodic image counts (for unwrapped positions)
     check_overlaps : if True (default), raise on any pair closer than its contact distance
+    angular_velocities : optional spins of rough particles (:mod:`edmd.roughness`), shape (N, 1)
+        in 2D (ω_z, counter-clockwise positive) or (N, 3) in 3D, in radians per time unit;
+        zeros by default
     """
 
     def __init__(self, positions, velocities, box, diameters=1.0, masses=1.0, images=None,
-                 check_overlaps: bool = True):
+                 check_overlaps: bool = True, angular_velocities=None):
         r = _as_float_array(positions, "positions")
         if r.ndim != 2 or r.shape[1] not in (2, 3):
             raise InvalidStateError(
@@ -160,6 +196,7 @@ class State:
             if img.shape != (n, dim):
                 raise InvalidStateError(f"images must have shape {(n, dim)}, got {img.shape}")
         wrap_into_box(r, img, b)  # r and img are this State's own copies
+        self._spins = None if angular_velocities is None else _spins(angular_velocities, n, dim)
         self.positions = r
         self.velocities = v
         self.box = b
@@ -170,13 +207,32 @@ class State:
             self._check_overlaps()
 
     @classmethod
-    def _trusted(cls, positions, velocities, box, diameters, masses, images) -> "State":
+    def _trusted(cls, positions, velocities, box, diameters, masses, images,
+                 angular_velocities=None) -> "State":
         """A State around arrays that are already valid, wrapped and owned (the engine's
         read-out): no copies, no checks."""
         st = cls.__new__(cls)
         st.positions, st.velocities, st.box = positions, velocities, box
         st.diameters, st.masses, st.images = diameters, masses, images
+        st._spins = angular_velocities
         return st
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """Spins ω of the particles, (N, 1) in 2D (ω_z) or (N, 3) in 3D; zeros unless given
+        (smooth particles never change them). The array is the State's own: writes stick."""
+        if self._spins is None:  # made on first use, so smooth states carry no spin array
+            self._spins = np.zeros((self.n, 1 if self.dim == 2 else 3))
+        return self._spins
+
+    @angular_velocities.setter
+    def angular_velocities(self, value) -> None:
+        self._spins = _spins(value, self.n, self.dim)
+
+    @property
+    def spinning(self) -> bool:
+        """True if any particle has a non-zero angular velocity."""
+        return self._spins is not None and bool(np.any(self._spins))
 
     # ------------------------------------------------------------------ checks
     def _check_overlaps(self):
@@ -243,7 +299,7 @@ class State:
 
     def copy(self) -> "State":
         return State(self.positions, self.velocities, self.box, self.diameters, self.masses,
-                     self.images, check_overlaps=False)
+                     self.images, check_overlaps=False, angular_velocities=self._spins)
 
     def __repr__(self):
         return (f"State(n={self.n}, dim={self.dim}, box={self.box.tolist()}, "
@@ -254,7 +310,8 @@ class State:
     def random(cls, n: int, dim: int = 2, *, packing_fraction: float | None = None,
                box=None, temperature: float = 1.0, diameters=1.0, masses=1.0, seed=None,
                velocity_distribution: str = "maxwell", method: str = "auto",
-               melt: float | None = None, allow_large: bool = False, walls="") -> "State":
+               melt: float | None = None, allow_large: bool = False, walls="",
+               spin_temperature: float | None = None, inertia: float | None = None) -> "State":
         """N non-overlapping particles at random positions with random velocities.
 
         Give exactly one of ``packing_fraction`` (the box is cubic/square) or ``box``.
@@ -275,6 +332,12 @@ class State:
         inside both ends of those axes (in a periodic box shorter by one diameter, melted
         there, and shifted in), so that a Simulation with walls on them accepts the state.
 
+        ``spin_temperature`` gives the particles Gaussian angular velocities (for rough runs,
+        :mod:`edmd.roughness`) with rotational temperature Σ I ω²/(f N) equal to it exactly
+        (f = 1 in 2D, 3 in 3D), I = ``inertia`` × m (σ/2)² (default 1/2 in 2D, 2/5 in 3D: use
+        the roughness model's); the positions and velocities are those of the same seed
+        without spins. Default: no spins.
+
         A system that needs more memory than the machine has available (about 160 B per
         particle in 2D by RSA, 440 B from a melted lattice; :mod:`edmd.engine.validate`) is
         refused at once; ``allow_large=True`` (or the environment variable EDMD_ALLOW_LARGE=1)
@@ -286,8 +349,12 @@ class State:
         if dim not in (2, 3):
             raise InvalidStateError(f"dim must be 2 or 3, got {dim!r}")
         with _validate.allow_large(allow_large):
-            return cls._random(n, dim, packing_fraction, box, temperature, diameters, masses,
-                               seed, velocity_distribution, method, melt, _wall_axes(walls, dim))
+            state = cls._random(n, dim, packing_fraction, box, temperature, diameters, masses,
+                                seed, velocity_distribution, method, melt,
+                                _wall_axes(walls, dim))
+        if spin_temperature is not None:
+            state._spins = _random_spins(state, spin_temperature, inertia, seed)
+        return state
 
     @classmethod
     def _random(cls, n, dim, packing_fraction, box, temperature, diameters, masses, seed,

@@ -29,7 +29,7 @@ The invariants, by group (see the modules named):
   with ``hpos[:, 0]`` its inverse; every other particle once in the list of the bucket
   ``hpos[:, 0]`` names (``qhead`` and ``hpos[:, 1:]``, previous links the inverse of the next
   ones), no bucket below the cursor; no event time NaN or before now.
-* Model: finite parameters.
+* Model: finite parameters; spins (rows only for a rough kind) finite, ω_z only in 2D.
 * Walls (:mod:`~edmd.engine.walls`): known kinds, both ends of an axis walled or neither, the
   parameters each kind allows, finite sums (the momentum taken up >= 0), hits >= 0; every
   particle's centre at least its radius inside a wall (a moving one where it is now); the
@@ -56,6 +56,7 @@ from numba import njit
 
 from .cells import cell_skin
 from .layout import D, INDEX, T, V, X
+from .collide import ROUGH_CONSTANT, ROUGH_SMOOTH, ROUGH_WALTON
 from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, RECHECK_CODE, WALL_CODE
 from .walls import KIND_SINUSOIDAL, SINE_MIN_STEP
 from .queue import ID, KEY, QOFF
@@ -461,6 +462,29 @@ def _model(a, n, dim):
     if not (0 <= params[0] <= 1 and np.all(params[1:] >= 0)):
         return (f"array 'params' = {params.tolist()}: a restitution model has eps in [0, 1] and "
                 "non-negative parameters")
+    return _roughness(a, n, dim)
+
+
+def _roughness(a, n, dim):
+    """The lowered roughness model (edmd.roughness: kind, β, q, μ) and the spins it needs:
+    rows exactly when the kind is rough, finite, ω_z only in 2D."""
+    rough, spin = a["roughness"], a["spin"]
+    p = _finite("roughness", rough, " (roughness model parameters)") or _finite("spin", spin.reshape(-1))
+    if p:
+        return p
+    kind = rough[0]
+    if kind not in (ROUGH_SMOOTH, ROUGH_CONSTANT, ROUGH_WALTON):
+        return f"array 'roughness' = {rough.tolist()}: unknown roughness kind {kind}"
+    if kind != ROUGH_SMOOTH and not (-1 <= rough[1] <= 1 and rough[2] > 0 and rough[3] >= 0):
+        return (f"array 'roughness' = {rough.tolist()}: a rough model has beta in [-1, 1], "
+                "a positive inertia factor q and a friction coefficient >= 0")
+    if (kind != ROUGH_SMOOTH) != (spin.shape[0] > 0):
+        return (f"array 'spin' has {spin.shape[0]} rows, but the roughness kind {kind} needs "
+                f"{n if kind != ROUGH_SMOOTH else 0}")
+    if dim == 2 and spin.shape[0] and np.any(spin[:, :2] != 0):
+        i = _at(np.any(spin[:, :2] != 0, axis=1))
+        return (f"array 'spin'[{i}] = {spin[i].tolist()}: a 2D spin has only its z component "
+                "(column 2)")
     return None
 
 
@@ -596,10 +620,10 @@ ALLOW_LARGE_ENV = "EDMD_ALLOW_LARGE"
 _allowed = contextvars.ContextVar("edmd_allow_large", default=False)
 
 
-def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
+def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0, rough: bool = False) -> int:
     """Bytes of the engine arrays of :data:`~edmd.engine.state.FIELDS` for n particles in
-    ``cells`` cells (about 185 B per particle in 2D)."""
-    size = sizes(n, dim, cells, capacity)
+    ``cells`` cells (about 185 B per particle in 2D; rough particles add 24 B of spins)."""
+    size = sizes(n, dim, cells, capacity, rough=rough)
     total = 0
     for f in FIELDS:
         count = 1
@@ -609,10 +633,10 @@ def engine_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
     return total
 
 
-def simulation_bytes(n: int, dim: int, cells: int, capacity: int = 0) -> int:
+def simulation_bytes(n: int, dim: int, cells: int, capacity: int = 0, rough: bool = False) -> int:
     """Peak bytes of building a Simulation of n particles (its State not counted; ``capacity``
-    the neighbour lists', 0 in the cell scheme)."""
-    return engine_bytes(n, dim, cells, capacity) + BUILD_BYTES[dim] * n
+    the neighbour lists', 0 in the cell scheme; ``rough`` with spins)."""
+    return engine_bytes(n, dim, cells, capacity, rough) + BUILD_BYTES[dim] * n
 
 
 def random_state_bytes(n: int, dim: int, method: str = "rsa") -> int:
