@@ -35,7 +35,7 @@ from .errors import InvalidParameterError
 
 __all__ = [
     "Trigger", "Every", "LogSpaced", "Observer", "ThermoLog", "VelocitySampler",
-    "PositionSampler", "SubBoxCounter", "per_particle_to_collisions",
+    "PositionSampler", "SubBoxCounter", "HelfandLog", "per_particle_to_collisions",
 ]
 
 _UNITS = ("collisions", "per_particle", "time")
@@ -665,3 +665,42 @@ class SubBoxCounter(Observer):
         if self.box is None:
             return None
         return self.sides ** self.box.size / float(np.prod(self.box))
+
+
+class HelfandLog(Observer):
+    """The Einstein–Helfand moments (:attr:`edmd.Simulation.helfand`) and the temperature at
+    each sample, for :func:`edmd.analysis.transport.transport_coefficients`; the simulation
+    must be built with ``transport=True``. Sample on a time trigger
+    (``Every(time=dt)``) with dt of a fraction of a mean free time or more.
+
+    ``stress`` (samples, d, d) and ``heat`` (samples, d) are in true units (∫ V P dt and
+    ∫ V J dt, centre-of-mass frame); ``temperatures`` T = Σ m c²/(d N) at each sample."""
+
+    def __init__(self, trigger: Trigger):
+        super().__init__(trigger)
+        self._stress: list[np.ndarray] = []
+        self._heat: list[np.ndarray] = []
+        self._temperature: list[float] = []
+        self.volume = math.nan
+        self.n = 0
+
+    def record(self, sim):
+        h = sim.helfand
+        state = sim.state
+        self.volume = float(np.prod(state.box))
+        self.n = state.n
+        self._stress.append(h.stress)
+        self._heat.append(h.heat)
+        self._temperature.append(state.temperature)
+
+    @property
+    def stress(self) -> np.ndarray:
+        return np.array(self._stress, np.float64)
+
+    @property
+    def heat(self) -> np.ndarray:
+        return np.array(self._heat, np.float64)
+
+    @property
+    def temperatures(self) -> np.ndarray:
+        return np.array(self._temperature, np.float64)

@@ -16,6 +16,7 @@ import math
 import os
 import zipfile
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,6 +27,7 @@ from .engine import layout as _L
 from .engine import drive as _drive
 from .engine import loop as _loop
 from .engine import state as _E
+from .engine import transport as _transport
 from .engine.cells import cell_skin, cell_width, grid_shape
 from .engine.queue import ID, KEY, QOFF, heap_build
 from .engine.storage import resort, spatial_order
@@ -36,16 +38,17 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 8: the arrays of version 7 and the gravity; version 7 added the driving (``Drive``,
-#: the kick clocks), version 6 the walls and the random stream
-CHECKPOINT_VERSION = 8
+#: version 9: the arrays of version 8 and the Einstein–Helfand integrals (``flux``); version 8
+#: added the gravity, version 7 the driving (``Drive``, the kick clocks), version 6 the walls
+#: and the random stream
+CHECKPOINT_VERSION = 9
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
-#: walls, version 6 no driving, version 7 no gravity)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8)
+#: walls, version 6 no driving, version 7 no gravity, version 8 no transport integrals)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -130,6 +133,28 @@ def _from_v7(data) -> None:
     params = data.get("kick_params")
     if params is not None and params.shape == (2,):
         data["kick_params"] = np.concatenate([[1.0 if np.any(params) else 0.0], params])
+
+
+def _from_v8(data) -> None:
+    """Turn a version-8 (or converted older) checkpoint into version 9: no transport
+    integrals."""
+    if "flux" not in data:
+        data["flux"] = np.zeros(0, np.float64)
+
+
+class HelfandMoments(NamedTuple):
+    """The Einstein–Helfand moments of a run at ``time`` (true units, centre-of-mass frame,
+    from the start of the run): ``stress`` (d, d), A_ab = ∫ V P_ab dt (kinetic Σ m c_a c_b
+    integrated over time plus Σ over collisions of Δp_a r_b), and ``heat`` (d,),
+    B_a = ∫ V J_a dt (kinetic Σ ½ m |c|² c_a integrated plus Σ over collisions of the energy
+    carried across the pair, ½ (ΔE₁ − ΔE₂) r_a); c = v − U the peculiar velocities, U the
+    centre-of-mass velocity. :mod:`edmd.engine.transport` keeps them exactly;
+    :func:`edmd.analysis.transport.transport_coefficients` turns their spread into the shear
+    viscosity and the thermal conductivity."""
+
+    time: float
+    stress: np.ndarray
+    heat: np.ndarray
 
 
 def _gravity_vector(gravity, dim, boundaries) -> np.ndarray:
@@ -256,6 +281,11 @@ class Simulation:
         walls, kicks): the same state, settings and seed give the same run; give independent replicas
         different seeds. The stream's state is part of every checkpoint: a resumed run draws
         what an uninterrupted one would.
+    transport : if True, accumulate the Einstein–Helfand moments (:attr:`helfand`) from which
+        :mod:`edmd.analysis.transport` measures the shear viscosity and the thermal
+        conductivity (O(1) work per collision; the trajectory is the same). A periodic box
+        without driving, gravity or ``rescale_every`` (the moments assume that only collisions
+        change velocities).
     """
 
     def __init__(self, state: State, restitution=1.0, *, rescale_every: int | None = None,
@@ -263,7 +293,7 @@ class Simulation:
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
                  scheme: str = "auto", shell: float | None = None,
                  resort_every: int | None = None, boundaries=None, gravity=None,
-                 driving=None, seed: int = 0):
+                 driving=None, seed: int = 0, transport: bool = False):
         if not isinstance(state, State):
             raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
@@ -272,7 +302,7 @@ class Simulation:
         self._configure(_restitution.as_model(restitution), n, rescale_every,
                         rescale_temperature, rebase_every, collapse_collisions, collapse_rel_dt,
                         scheme, shell, resort_every, _boundary.as_boundaries(boundaries), dim,
-                        driving, gravity)
+                        driving, gravity, transport)
         walled = bool(self.boundaries.axes(dim))
         if walled:
             hit = _boundary.wall_overlap(state.positions, state.diameters, state.box,
@@ -312,7 +342,8 @@ class Simulation:
                 f"{n} particles in {ncells} cells: the engine indexes particles and cells with "
                 "32-bit integers (below 2**31); use fewer particles or a smaller box")
         driven = self.driving is not None
-        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled, driven=driven)
+        a = _E.allocate(n, dim, ncells, capacity=capacity, walled=walled, driven=driven,
+                        transport=self.transport)
         # Engine particle k is the user's particle order[k]: particles are stored in a
         # space-filling (Morton) order of their cells, so that neighbours in space are
         # neighbours in memory. Every read-out maps back to the user's order.
@@ -338,6 +369,8 @@ class Simulation:
         fs[_E.ENERGY] = state.kinetic_energy
         fs[_E.MASS] = state.masses.sum()
         fs[_E.DMIN] = state.diameters.min()
+        if self.transport:
+            _transport.start(a["flux"], state.velocities, state.masses, 0.0)
         self._attach(a)
         if driven:
             _drive.start_kicks(0.0, self._ev, self._model.drive, 1.0)
@@ -346,7 +379,8 @@ class Simulation:
 
     def _configure(self, model, n, rescale_every, rescale_temperature, rebase_every,
                    collapse_collisions, collapse_rel_dt, scheme, shell,
-                   resort_every, boundaries, dim, driving=None, gravity=None) -> None:
+                   resort_every, boundaries, dim, driving=None, gravity=None,
+                   transport=False) -> None:
         """Validate and keep the run's settings (shared by a new run and a loaded one)."""
         self.model = model
         self.gravity = _gravity_vector(gravity, dim, boundaries)
@@ -399,6 +433,18 @@ class Simulation:
         self.idle_limit = 10_000_000 + 100 * n
         self.resort_every = (default_resort_every(n) if resort_every is None
                              else _nonneg_int(resort_every, "resort_every"))
+        if not isinstance(transport, (bool, np.bool_)):
+            raise InvalidParameterError(f"transport must be True or False, got {transport!r}")
+        self.transport = bool(transport)
+        if self.transport:
+            clash = [name for name, on in (
+                ("walls", bool(boundaries.axes(dim))), ("driving", driving is not None),
+                ("gravity", bool(np.any(self.gravity))), ("rescale_every", self.rescale_every > 0))
+                if on]
+            if clash:
+                raise InvalidParameterError(
+                    f"transport=True needs a periodic box in which only collisions change "
+                    f"velocities; drop {' and '.join(clash)} or transport")
         self._kind = int(self.model.lower()[0])
         self.observers = []
 
@@ -588,6 +634,33 @@ class Simulation:
         """Total kinetic energy lost in inelastic collisions (true units)."""
         return float(self._a["fs"][_E.DISSIPATED])
 
+    @property
+    def helfand(self) -> HelfandMoments:
+        """The Einstein–Helfand moments at :attr:`time` (:class:`HelfandMoments`; needs
+        ``Simulation(..., transport=True)``). Reading them changes nothing."""
+        if not self.transport:
+            raise InvalidParameterError(
+                "this Simulation does not track transport: build it with transport=True")
+        f, d, now = self._a["flux"], self.dim, self.time
+        T = _transport
+        dt = now - f[T.LAST]
+        kin = (f[T.KIN_INT:T.KIN_INT + 9] + f[T.KIN:T.KIN + 9] * dt).reshape(3, 3)[:d, :d]
+        heat_kin = (f[T.HEAT_INT:T.HEAT_INT + 3] + f[T.HEAT:T.HEAT + 3] * dt)[:d]
+        coll = f[T.COLL:T.COLL + 9].reshape(3, 3)[:d, :d]
+        heat_coll = f[T.HEAT_COLL:T.HEAT_COLL + 3][:d]
+        masses = self._a["mass"]
+        total_mass = masses.sum()
+        momentum = masses @ self._a["P"][:, _L.V:_L.V + d] / self.velocity_scale
+        u = momentum / total_mass
+        elapsed = now - f[T.START]
+        # the centre-of-mass frame: c = v − U (VALIDATION.md; derivation in the docstring of
+        # edmd.analysis.transport): ∫Σ m c c = ∫K − M U U t, ∫Σ ½ m c² c = ∫H − (∫K) U
+        # − ½ tr(∫K) U + M |U|² U t; the transfers: Δp is frame-free, ΔE shifts by U·Δp
+        stress = kin - total_mass * np.outer(u, u) * elapsed + coll
+        heat = (heat_kin - kin @ u - 0.5 * np.trace(kin) * u
+                + total_mass * (u @ u) * u * elapsed + heat_coll - u @ coll)
+        return HelfandMoments(now, stress, heat)
+
     def _per_wall(self, name, dtype) -> np.ndarray:
         """A wall array as (d, 2): [axis, 0 lower / 1 upper wall]; zeros on periodic axes."""
         a = self._a[name]
@@ -691,6 +764,7 @@ class Simulation:
             "boundaries": self.boundaries.to_dict(),
             "driving": None if self.driving is None else self.driving.to_dict(),
             "gravity": self.gravity.tolist(),
+            "transport": self.transport,
         }
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -746,6 +820,8 @@ class Simulation:
             _from_v6(data)
         if meta["version"] in (2, 3, 4, 5, 6, 7):
             _from_v7(data)
+        if meta["version"] in (2, 3, 4, 5, 6, 7, 8):
+            _from_v8(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):
@@ -773,7 +849,7 @@ class Simulation:
                            meta.get("shell", DEFAULT_SHELL), meta.get("resort_every", 0),
                            _boundary.Boundaries.from_dict(meta.get("boundaries", {})),
                            int(meta["dim"]), _driving.driving_from_dict(meta.get("driving")),
-                           meta.get("gravity"))
+                           meta.get("gravity"), bool(meta.get("transport", False)))
         except (KeyError, TypeError, ValueError) as exc:
             # InvalidParameterError is a ValueError: a setting no Simulation accepts
             raise CheckpointError(f"{path}: the checkpoint's run settings are invalid: "
@@ -799,6 +875,10 @@ class Simulation:
                 f"{path}: the driving {meta.get('driving')} does not match the kick arrays "
                 f"(parameters {data['kick_params'].tolist()}, "
                 f"{data['kick_at'].shape[0]} kick clocks)")
+        if sim.transport != (data["flux"].shape[0] > 0):
+            raise CheckpointError(
+                f"{path}: the metadata says transport={sim.transport}, but the file holds "
+                f"{data['flux'].shape[0]} transport integrals")
         sim._attach(_E.adopt(data))
         sim.checkpoint_extra = meta.get("extra", {})
         return sim

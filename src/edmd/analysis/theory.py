@@ -345,6 +345,56 @@ def z_from_collision_rate(omega, temperature, mass, diameter, dim):
 # Freely cooling granular gas: Haff's law, Sonine coefficient
 # ---------------------------------------------------------------------------------------------
 
+# Enskog's transport coefficients of the elastic hard-sphere fluid (Chapman & Cowling, The
+# Mathematical Theory of Non-uniform Gases, 3rd ed. (Cambridge, 1970), §16.5): y = b n with
+# b = 2πσ³/3 (so y = 4η) and χ = g(σ). The factors 1.016 and 1.025 are the dilute gas's higher
+# Sonine corrections, which act on the kinetic part only; that is why the quadratic terms read
+# 0.7614 = 0.16 + 0.6112/1.016 and 0.7575 = 0.36 + 0.4074/1.025.
+_ENSKOG_3D = {"viscosity": (1.016, 5.0 / 16.0, 0.8, 0.7614),
+              "conductivity": (1.025, 75.0 / 64.0, 1.2, 0.7575)}
+
+
+def _enskog_3d(which, eta, temperature, mass, diameter, dim):
+    if _dim(dim) != 3:
+        raise InvalidParameterError(
+            "Enskog's transport coefficients are given here for spheres (dim=3) only; for disks "
+            "see Gass, J. Chem. Phys. 54, 1898 (1971)")
+    e = _eta(eta)
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    s = _positive(diameter, "diameter")
+    sonine, prefactor, linear, quadratic = _ENSKOG_3D[which]
+    chi = contact_value(e, 3)
+    y = 4.0 * e
+    if which == "viscosity":
+        dilute = prefactor * np.sqrt(m * t / math.pi) / s**2
+    else:
+        dilute = prefactor * np.sqrt(t / (math.pi * m)) / s**2
+    return _out(sonine * dilute * (1.0 / chi + linear * y + quadratic * y * y * chi))
+
+
+def enskog_shear_viscosity(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
+    """Enskog's shear viscosity of hard spheres (k_B = 1; units √(m T)/σ²):
+
+    η_E = 1.016 η₀ [1/χ + 0.8 y + 0.7614 y² χ],  η₀ = (5/16) √(m T/π)/σ²,
+
+    y = 4η (η the packing fraction), χ = :func:`contact_value` (Carnahan–Starling). Source:
+    Chapman & Cowling (1970), §16.5; simulations agree within a few per cent up to η ≈ 0.3
+    and exceed it at higher densities (Alder, Gass & Wainwright, J. Chem. Phys. 53, 3813
+    (1970)). Spheres only (``dim`` = 3)."""
+    return _enskog_3d("viscosity", eta, temperature, mass, diameter, dim)
+
+
+def enskog_thermal_conductivity(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
+    """Enskog's thermal conductivity of hard spheres (k_B = 1; units √(T/m)/σ²):
+
+    λ_E = 1.025 λ₀ [1/χ + 1.2 y + 0.7575 y² χ],  λ₀ = (75/64) √(T/(π m))/σ²,
+
+    with y and χ as in :func:`enskog_shear_viscosity`. Source: Chapman & Cowling (1970),
+    §16.5. Spheres only (``dim`` = 3)."""
+    return _enskog_3d("conductivity", eta, temperature, mass, diameter, dim)
+
+
 def haff_cooling_rate_per_collision(eps, dim, a2=0.0, a3=0.0):
     """Cooling rate per collision per particle, −d ln T / dc (c = 2C/N), in the HCS.
 

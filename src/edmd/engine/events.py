@@ -37,6 +37,7 @@ from .layout import X
 from .neighbours import rebuild
 from .drive import on_kick
 from .walls import on_wall
+from .transport import after_collision, before_collision, tracked
 from .state import (BAD_I, BAD_J, BASE, COLLISIONS, CROSSINGS, DISSIPATED, DMIN, ENERGY, IDLE,
                     MASS, REBUILDS, SCALE, STALE, TRUE_NOW, VIRIAL)
 
@@ -119,10 +120,15 @@ def on_collision(i, p, te, par, grid, ev, sc, model, lim):
     inv_scale = 1.0 / scale
     since_i = now_true - tlast[i]
     since_p = now_true - tlast[p]
+    track = tracked(sc.flux)
+    if track:
+        before_collision(i, p, P, now_true, sc.flux)
     done, virial, lost = collide(i, p, par, grid.box, model, inv_scale, since_i, since_p)
     if not done:
         ist[STALE] += 1
         return p, NOTHING
+    if track:
+        after_collision(i, p, P, par.mass, grid.box, sc.flux)
     ist[COLLISIONS] += 1
     ist[IDLE] = 0
     ncoll[i] += 1

@@ -36,6 +36,7 @@ from .collide import N_PARAMS
 from .jit import kernel
 from .layout import INDEX, WIDTH, aligned_copy, aligned_zeros
 from .queue import QOFF, buckets_for
+from .transport import LENGTH as FLUX_LENGTH
 
 REALS = ("t_now", "base", "scale", "true_now", "virial", "dissipated", "energy", "mass", "dmin")
 COUNTS = ("collisions", "events", "crossings", "stale", "bad_i", "bad_j", "rescales", "rebases",
@@ -121,6 +122,8 @@ class Scalars(NamedTuple):
 
     fs: np.ndarray      # (len(REALS),) float64
     ist: np.ndarray     # (len(COUNTS),) int64
+    flux: np.ndarray    # (transport.LENGTH,) float64 the Einstein–Helfand integrals
+                        # (edmd.engine.transport); no rows when transport is not tracked
 
 
 class Drive(NamedTuple):
@@ -205,6 +208,7 @@ FIELDS = (
     Field("qhead", Calendar, INDEX, ("buckets",), fill=-1),
     Field("fs", Scalars, np.float64, (len(REALS),)),
     Field("ist", Scalars, np.int64, (len(COUNTS),)),
+    Field("flux", Scalars, np.float64, ("transport",)),
     Field("params", Model, np.float64, (N_PARAMS,)),
     Field("kick_params", Drive, np.float64, (3,)),
     Field("kick_work", Drive, np.float64, (1,)),
@@ -217,12 +221,14 @@ NAMES = tuple(f.name for f in FIELDS)
 
 
 def sizes(n: int, dim: int, cells: int, capacity: int = 0, walled: bool = False,
-          driven: bool = False) -> dict:
+          driven: bool = False, transport: bool = False) -> dict:
     """The size names the table's shapes use (``capacity`` 0: the cell scheme, no lists;
-    ``walled`` False: a periodic box, no wall rows; ``driven`` False: no kick rows)."""
+    ``walled`` False: a periodic box, no wall rows; ``driven`` False: no kick rows;
+    ``transport`` False: no Helfand integrals)."""
     return {"n": n, "dim": dim, "cells": cells, "slots": n + QOFF, "buckets": buckets_for(n),
             "listed": n if capacity > 0 else 0, "capacity": capacity,
-            "walls": 2 * dim if walled else 0, "driven": n if driven else 0}
+            "walls": 2 * dim if walled else 0, "driven": n if driven else 0,
+            "transport": FLUX_LENGTH if transport else 0}
 
 
 def shape_of(field: Field, size: dict) -> tuple:
@@ -230,9 +236,10 @@ def shape_of(field: Field, size: dict) -> tuple:
 
 
 def allocate(n: int, dim: int, cells: int, group: type | None = None,
-             capacity: int = 0, walled: bool = False, driven: bool = False) -> dict:
+             capacity: int = 0, walled: bool = False, driven: bool = False,
+             transport: bool = False) -> dict:
     """Every engine array (or those of one group), at its start value, by name."""
-    size = sizes(n, dim, cells, capacity, walled, driven)
+    size = sizes(n, dim, cells, capacity, walled, driven, transport)
     out = {}
     for f in FIELDS:
         if group is not None and f.group is not group:
@@ -265,7 +272,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     """None if ``arrays`` holds every field at its shape and dtype, else what is wrong. The
     sizes the file does not state are read off the arrays that define them: the cells from
     ``ncell``, the lists' capacity from ``nbr`` (0, no rows: the cell scheme), whether the box
-    has walls from ``wall_kind`` (no rows: periodic), whether it is driven from ``kick_at``."""
+    has walls from ``wall_kind`` (no rows: periodic), whether it is driven from ``kick_at``,
+    whether it tracks transport from ``flux``."""
     missing = [f.name for f in FIELDS if f.name not in arrays]
     if missing:
         return f"lacks arrays {missing}: not a complete checkpoint"
@@ -275,7 +283,8 @@ def check_arrays(arrays: dict, n: int, dim: int) -> str | None:
     capacity = nbr.shape[1] if nbr.ndim == 2 and nbr.shape[0] > 0 else 0
     walled = arrays["wall_kind"].ndim == 1 and arrays["wall_kind"].shape[0] > 0
     driven = arrays["kick_at"].ndim == 1 and arrays["kick_at"].shape[0] > 0
-    size = sizes(n, dim, cells, capacity, walled, driven)
+    transport = arrays["flux"].ndim == 1 and arrays["flux"].shape[0] > 0
+    size = sizes(n, dim, cells, capacity, walled, driven, transport)
     for f in FIELDS:
         shape, a = shape_of(f, size), arrays[f.name]
         if a.shape != shape or a.dtype != f.dtype:

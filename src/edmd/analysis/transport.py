@@ -1,0 +1,170 @@
+"""Shear viscosity and thermal conductivity from the Einstein–Helfand moments.
+
+For the time integrals of the pressure tensor, A_ab(t) = ∫₀ᵗ V P_ab dt', and of the heat flux,
+B_a(t) = ∫₀ᵗ V J_a dt' (centre-of-mass frame, k_B = 1), the Einstein–Helfand relations are
+
+    ⟨[A_xy(t₀ + τ) − A_xy(t₀)]²⟩ → 2 V T η τ,     ⟨[B_x(t₀ + τ) − B_x(t₀)]²⟩ → 2 V T² λ τ
+
+for τ much longer than the fluxes' correlation time (Helfand, Phys. Rev. 119, 1 (1960); the
+hard-sphere form, in which collisions transfer momentum and energy instantaneously across the
+pair, is that of Alder, Gass & Wainwright, J. Chem. Phys. 53, 3813 (1970)). The engine keeps
+A and B exactly (:mod:`edmd.engine.transport`); :class:`edmd.observe.HelfandLog` samples them.
+
+Every shear component serves: the off-diagonal A_ab and, in an isotropic fluid, the traceless
+normal combinations (A_xx − A_yy)/2 and (in 3D) (A_xx + A_yy − 2 A_zz)/(2√3), whose spread grows
+at the same rate (the bulk viscosity cancels); every axis serves for B. The slope is fitted
+between two lags, τ_lo and τ_hi, so that the short-time (ballistic) part of the spread, a
+constant offset at long times, drops out (a least-squares line over lags in between). The error comes from independent blocks of the run.
+
+Units: η in √(m T)/σ^{d−1}, λ in √(T/m)/σ^{d−1} (k_B = 1) for unit mass and diameter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from .result import Result
+
+
+@dataclasses.dataclass
+class TransportResult(Result):
+    """Shear viscosity and thermal conductivity with their standard errors (over ``blocks``
+    independent blocks of the run).
+
+    ``lags`` are the time lags of the spreads drawn by :meth:`plot`: ``stress_spread`` is
+    ⟨ΔA²⟩/(2 V T) (averaged over the shear components) and ``heat_spread`` ⟨ΔB²⟩/(2 V T²),
+    so that their slopes are η and λ. ``fit_range`` = (τ_lo, τ_hi)."""
+
+    viscosity: float
+    viscosity_err: float
+    conductivity: float
+    conductivity_err: float
+    temperature: float
+    volume: float
+    lags: np.ndarray
+    stress_spread: np.ndarray
+    heat_spread: np.ndarray
+    fit_range: tuple
+    blocks: int
+
+    def plot(self, ax=None):
+        ax = self._axes(ax)
+        lo, hi = self.fit_range
+        for spread, slope, label, colour in (
+                (self.stress_spread, self.viscosity, "⟨ΔA²⟩/(2VT), slope η", "C0"),
+                (self.heat_spread, self.conductivity, "⟨ΔB²⟩/(2VT²), slope λ", "C3")):
+            ax.plot(self.lags, spread, color=colour, label=label)
+            k = int(np.argmin(np.abs(self.lags - hi)))
+            ax.plot([lo, hi], [spread[k] - slope * (hi - lo), spread[k]], "--", color=colour,
+                    lw=2)
+        ax.axvspan(lo, hi, color="0.9", zorder=0)
+        ax.set_xlabel("lag τ")
+        ax.set_ylabel("Helfand spread")
+        ax.set_title(f"η = {self.viscosity:.4g} ± {self.viscosity_err:.2g}, "
+                     f"λ = {self.conductivity:.4g} ± {self.conductivity_err:.2g}", fontsize=9)
+        ax.legend(fontsize=8)
+        return ax
+
+
+def shear_components(stress: np.ndarray) -> np.ndarray:
+    """(samples, k) the components of the moments ``stress`` (samples, d, d) whose spread grows
+    as 2 V T η τ in an isotropic fluid: the off-diagonal ones and the traceless normal
+    combinations (module docstring)."""
+    d = stress.shape[1]
+    cols = [stress[:, a, b] for a in range(d) for b in range(a + 1, d)]
+    cols.append(0.5 * (stress[:, 0, 0] - stress[:, 1, 1]))
+    if d == 3:
+        cols.append((stress[:, 0, 0] + stress[:, 1, 1] - 2.0 * stress[:, 2, 2])
+                    / (2.0 * np.sqrt(3.0)))
+    return np.stack(cols, axis=1)
+
+
+def _spread(x: np.ndarray, lag: int) -> float:
+    """⟨(x[s + lag] − x[s])²⟩ over all starts s and columns of x (samples, k)."""
+    dx = x[lag:] - x[:-lag]
+    return float(np.mean(dx * dx))
+
+
+def _slope(x: np.ndarray, lags: np.ndarray) -> float:
+    """Least-squares slope (per sample step) of the spread of x against the lag, over ``lags``
+    (the offset, the short-time part of the spread, is fitted and dropped)."""
+    spreads = np.array([_spread(x, k) for k in lags])
+    return float(np.polyfit(lags.astype(np.float64), spreads, 1)[0])
+
+
+def transport_coefficients(times, stress, heat, volume: float, temperature, *,
+                           blocks: int = 16, fit_range: tuple | None = None) -> TransportResult:
+    """η and λ of an equilibrium run from its sampled Helfand moments.
+
+    Parameters
+    ----------
+    times : (M,) equally spaced sample times (:class:`edmd.observe.HelfandLog` ``times``).
+    stress : (M, d, d) the moments A (``HelfandLog.stress``); heat : (M, d) the moments B.
+    volume : the box volume V. temperature : T, a number or the (M,) sampled temperatures
+        (their mean is used: an elastic run keeps T exactly).
+    blocks : independent blocks for the standard errors (≥ 2; with 8 the error estimate
+        itself scatters by a factor 2 from run to run, 16 is steadier).
+    fit_range : (τ_lo, τ_hi), the lags between which the slope is taken; default a tenth and
+        a fifth of a block, which must span many mean free times (the fluxes decorrelate within
+        a few).
+    """
+    t = np.asarray(times, np.float64)
+    a = np.asarray(stress, np.float64)
+    b = np.asarray(heat, np.float64)
+    m = t.shape[0]
+    if a.ndim != 3 or a.shape[0] != m or a.shape[1] != a.shape[2] or a.shape[1] not in (2, 3):
+        raise InvalidParameterError(f"stress must have shape ({m}, d, d), got {a.shape}")
+    if b.shape != (m, a.shape[1]):
+        raise InvalidParameterError(f"heat must have shape ({m}, {a.shape[1]}), got {b.shape}")
+    if not (isinstance(blocks, (int, np.integer)) and blocks >= 2):
+        raise InvalidParameterError(f"blocks must be an integer >= 2, got {blocks!r}")
+    if m < 20 * blocks:
+        raise InvalidParameterError(
+            f"{m} samples are too few for {blocks} blocks: record at least {20 * blocks} "
+            "(HelfandLog on a finer trigger or a longer run)")
+    dt = np.diff(t)
+    if not (dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-6, atol=0)):
+        raise InvalidParameterError("the samples must be equally spaced in time "
+                                    "(HelfandLog with Every(time=dt))")
+    dt = float(dt[0])
+    temp = float(np.mean(temperature))
+    if not (temp > 0 and np.isfinite(temp)):
+        raise InvalidParameterError(f"temperature must be positive, got {temp!r}")
+    if not (volume > 0 and np.isfinite(volume)):
+        raise InvalidParameterError(f"volume must be positive, got {volume!r}")
+    per_block = m // blocks
+    if fit_range is None:
+        fit_range = (0.1 * per_block * dt, 0.2 * per_block * dt)
+    lo, hi = (int(round(x / dt)) for x in fit_range)
+    if not (1 <= lo < hi <= per_block // 2):
+        raise InvalidParameterError(
+            f"fit_range {fit_range} must satisfy 0 < τ_lo < τ_hi <= half a block "
+            f"({per_block // 2 * dt:g}) with at least one sample step ({dt:g}) between them")
+    shear = shear_components(a)
+    fit_lags = np.unique(np.linspace(lo, hi, 12).round().astype(int))
+    eta_scale = 1.0 / (2.0 * volume * temp * dt)
+    lam_scale = eta_scale / temp
+    etas, lams = [], []
+    for k in range(blocks):
+        part = slice(k * per_block, (k + 1) * per_block)
+        etas.append(_slope(shear[part], fit_lags) * eta_scale)
+        lams.append(_slope(b[part], fit_lags) * lam_scale)
+    lag_steps = np.unique(np.linspace(1, min(2 * hi, m // 2), 60).astype(int))
+    lags = lag_steps * dt
+    stress_spread = np.array([_spread(shear, k) for k in lag_steps]) / (2.0 * volume * temp)
+    heat_spread = np.array([_spread(b, k) for k in lag_steps]) / (2.0 * volume * temp**2)
+    root = np.sqrt(blocks)
+    return TransportResult(
+        float(np.mean(etas)), float(np.std(etas, ddof=1) / root),
+        float(np.mean(lams)), float(np.std(lams, ddof=1) / root),
+        temp, float(volume), lags, stress_spread, heat_spread,
+        (lo * dt, hi * dt), int(blocks))
+
+
+def from_log(log, **options) -> TransportResult:
+    """:func:`transport_coefficients` of an :class:`edmd.observe.HelfandLog`."""
+    return transport_coefficients(log.times, log.stress, log.heat, log.volume,
+                                  log.temperatures, **options)

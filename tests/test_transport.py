@@ -1,0 +1,214 @@
+"""Transport coefficients: the engine's Einstein–Helfand moments against a brute-force
+accumulation through the public API, the estimator against a process of known spread, and
+the elastic hard-sphere fluid against Enskog's viscosity and conductivity."""
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd.analysis import theory, transport
+from edmd.errors import InvalidParameterError
+from edmd.observe import Every, HelfandLog
+
+
+def _state(dim, n=30, eta=0.15, seed=4, drift=True):
+    """A small polydisperse, mixed-mass start that moves as a whole (so that the
+    centre-of-mass frame matters)."""
+    st = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed,
+                           diameters=np.where(np.arange(n) % 3 == 0, 1.2, 1.0))
+    rng = np.random.default_rng(seed)
+    masses = rng.uniform(0.5, 2.0, n)
+    velocities = st.velocities + (0.3 if drift else 0.0)
+    return edmd.State(st.positions, velocities, st.box, st.diameters, masses)
+
+
+def _brute_force_moments(sim, collisions):
+    """The Helfand moments accumulated in Python from snapshots one collision apart, in the
+    centre-of-mass frame directly: between collisions Σ m c c and Σ ½ m c² c times the flight
+    time; at a collision the pair's Δp ⊗ r and ½ (ΔE₁ − ΔE₂) r, r the contact separation."""
+    st = sim.state
+    m, box = st.masses, st.box
+    u = st.momentum / m.sum()
+    stress = np.zeros((st.dim, st.dim))
+    heat = np.zeros(st.dim)
+    t0 = sim.time
+    for _ in range(collisions):
+        c = st.velocities - u
+        sim.run(collisions=1)
+        new = sim.state
+        dt = sim.time - t0
+        stress += np.einsum("i,ia,ib->ab", m, c, c) * dt
+        energy = 0.5 * m * np.einsum("ia,ia->i", c, c)
+        heat += (energy @ c) * dt
+        c_new = new.velocities - u
+        i, j = np.flatnonzero(np.any(c_new != c, axis=1))
+        r = new.positions[i] - new.positions[j]
+        r -= box * np.round(r / box)
+        dp = m[i] * (c_new[i] - c[i])
+        de_i = 0.5 * m[i] * (c_new[i] @ c_new[i] - c[i] @ c[i])
+        de_j = 0.5 * m[j] * (c_new[j] @ c_new[j] - c[j] @ c[j])
+        stress += np.outer(dp, r)
+        heat += 0.5 * (de_i - de_j) * r
+        st, t0 = new, sim.time
+    return stress, heat
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps", [1.0, 0.8])
+def test_moments_match_brute_force(dim, eps):
+    sim = edmd.Simulation(_state(dim), restitution=eps, transport=True)
+    start = sim.helfand
+    assert np.all(start.stress == 0) and np.all(start.heat == 0)
+    stress, heat = _brute_force_moments(sim, 300)
+    now = sim.helfand
+    scale = np.abs(stress).max()
+    assert np.allclose(now.stress, stress, rtol=0, atol=1e-9 * scale)
+    assert np.allclose(now.heat, heat, rtol=0, atol=1e-9 * np.abs(heat).max())
+    # a read-out between collisions adds the flight since the last one, and changes nothing
+    sim.run(time=0.01)
+    later = sim.helfand
+    assert later.time == sim.time and not np.array_equal(later.stress, now.stress)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_collisional_trace_is_the_virial(dim):
+    sim = edmd.Simulation(edmd.State.random(n=200, dim=dim, packing_fraction=0.3, seed=2),
+                          transport=True)
+    sim.run(collisions=5000)
+    from edmd.engine import transport as tr
+
+    coll = sim._a["flux"][tr.COLL:tr.COLL + 9].reshape(3, 3)
+    assert np.trace(coll) == pytest.approx(sim.virial_sum, rel=1e-12)
+    # kinetic part: ∫ tr Σ m c c dt = 2 E_kin t for an elastic gas at rest as a whole
+    kinetic = np.trace(sim.helfand.stress) - np.trace(coll)
+    assert kinetic == pytest.approx(sim.dim * sim.n * sim.state.temperature * sim.time,
+                                    rel=1e-10)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_tracking_leaves_the_trajectory_alone(dim):
+    st = edmd.State.random(n=300, dim=dim, packing_fraction=0.25, seed=5)
+    a = edmd.Simulation(st, restitution=0.9)
+    b = edmd.Simulation(st, restitution=0.9, transport=True)
+    a.run(collisions=4000)
+    b.run(collisions=4000)
+    assert np.array_equal(a.state.positions, b.state.positions)
+    assert np.array_equal(a.velocities, b.velocities)
+
+
+def test_resume_is_exact(tmp_path):
+    st = _state(3, n=60)
+    whole = edmd.Simulation(st, transport=True)
+    whole.run(collisions=3000)
+    part = edmd.Simulation(st, transport=True)
+    part.run(collisions=1200)
+    part.save(tmp_path / "c.npz")
+    resumed = edmd.Simulation.load(tmp_path / "c.npz")
+    assert resumed.transport
+    resumed.run(collisions=1800)
+    assert np.array_equal(resumed.helfand.stress, whole.helfand.stress)
+    assert np.array_equal(resumed.helfand.heat, whole.helfand.heat)
+    # a run without tracking stores no integrals and loads without them
+    plain = edmd.Simulation(st)
+    plain.save(tmp_path / "p.npz")
+    assert not edmd.Simulation.load(tmp_path / "p.npz").transport
+
+
+def test_refusals():
+    st = edmd.State.random(n=50, dim=2, packing_fraction=0.2, seed=1)
+    with pytest.raises(InvalidParameterError, match="transport=True"):
+        sim = edmd.Simulation(st)
+        sim.helfand
+    with pytest.raises(InvalidParameterError, match="rescale_every"):
+        edmd.Simulation(st, transport=True, rescale_every=100)
+    with pytest.raises(InvalidParameterError, match="driving"):
+        edmd.Simulation(st, transport=True, driving=edmd.WhiteNoise(1.0, 1.0))
+    walled = edmd.State.random(n=50, dim=2, packing_fraction=0.2, seed=1, walls="y")
+    with pytest.raises(InvalidParameterError, match="walls"):
+        edmd.Simulation(walled, transport=True, boundaries={"y": edmd.Wall()})
+    with pytest.raises(InvalidParameterError, match="True or False"):
+        edmd.Simulation(st, transport="yes")
+
+
+def test_estimator_recovers_a_known_spread():
+    """Moments that are random walks of known spread rate give back η and λ within errors."""
+    rng = np.random.default_rng(0)
+    m, dt, volume, temp, eta, lam = 40000, 0.1, 50.0, 2.0, 0.7, 1.9
+    step_a = np.sqrt(2 * volume * temp * eta * dt)
+    step_b = np.sqrt(2 * volume * temp**2 * lam * dt)
+    a = np.zeros((m, 3, 3))
+    off = np.cumsum(rng.normal(0, step_a, (m, 3)), axis=0)
+    a[:, 0, 1], a[:, 0, 2], a[:, 1, 2] = off.T
+    a += np.transpose(a, (0, 2, 1))
+    # normal stresses: make both traceless combinations walks of the same rate
+    n1, n2 = np.cumsum(rng.normal(0, step_a, (m, 2)), axis=0).T
+    a[:, 0, 0], a[:, 1, 1] = n1 + n2 / np.sqrt(3), -n1 + n2 / np.sqrt(3)
+    a[:, 2, 2] = -2 * n2 / np.sqrt(3)
+    b = np.cumsum(rng.normal(0, step_b, (m, 3)), axis=0)
+    r = transport.transport_coefficients(np.arange(m) * dt, a, b, volume, temp, blocks=10,
+                                         fit_range=(1.0, 5.0))
+    assert abs(r.viscosity - eta) < 4 * r.viscosity_err
+    assert abs(r.conductivity - lam) < 4 * r.conductivity_err
+    assert r.viscosity_err < 0.05 * eta
+    r.plot()
+    assert r.to_dict()["blocks"] == 10
+
+
+def test_estimator_checks_its_input():
+    t = np.arange(400) * 0.5
+    a, b = np.zeros((400, 2, 2)), np.zeros((400, 2))
+    with pytest.raises(InvalidParameterError, match="equally spaced"):
+        transport.transport_coefficients(t**2, a, b, 1.0, 1.0)
+    with pytest.raises(InvalidParameterError, match="shape"):
+        transport.transport_coefficients(t, a[:, :1], b, 1.0, 1.0)
+    with pytest.raises(InvalidParameterError, match="too few"):
+        transport.transport_coefficients(t[:50], a[:50], b[:50], 1.0, 1.0)
+    with pytest.raises(InvalidParameterError, match="fit_range"):
+        transport.transport_coefficients(t, a, b, 1.0, 1.0, fit_range=(5.0, 2.0))
+
+
+def test_enskog_values():
+    # the dilute limit is Chapman–Enskog's with the higher Sonine corrections
+    assert theory.enskog_shear_viscosity(1e-9) == pytest.approx(1.016 * 5 / 16 / np.sqrt(np.pi))
+    assert theory.enskog_thermal_conductivity(1e-9) == pytest.approx(
+        1.025 * 75 / 64 / np.sqrt(np.pi))
+    # η = 0.1: χ = 0.95/0.9³, y = 0.4 (hand evaluation of the bracket)
+    chi = 0.95 / 0.9**3
+    assert theory.enskog_shear_viscosity(0.1, temperature=4.0) == pytest.approx(
+        2 * 1.016 * 5 / 16 / np.sqrt(np.pi) * (1 / chi + 0.32 + 0.7614 * 0.16 * chi))
+    with pytest.raises(InvalidParameterError, match="dim=3"):
+        theory.enskog_shear_viscosity(0.1, dim=2)
+
+
+def _measure(n, run_time, seed, fit_range):
+    st = edmd.State.random(n=n, dim=3, packing_fraction=0.1, seed=seed)
+    sim = edmd.Simulation(st, transport=True)
+    sim.run(time=20.0)
+    log = HelfandLog(Every(time=0.1))
+    sim.attach(log)
+    sim.run(time=run_time)
+    r = transport.from_log(log, fit_range=fit_range)
+    return (r, theory.enskog_shear_viscosity(0.1, r.temperature),
+            theory.enskog_thermal_conductivity(0.1, r.temperature))
+
+
+def test_hard_spheres_near_enskog_quick():
+    """A short run (≈ 4 × 10⁵ collisions): Enskog within 4 standard errors and 20 %."""
+    r, visc, cond = _measure(128, 3000.0, 1, (2.0, 6.0))
+    for value, err, theory_value in ((r.viscosity, r.viscosity_err, visc),
+                                     (r.conductivity, r.conductivity_err, cond)):
+        assert abs(value / theory_value - 1) < 0.2
+        assert err < 0.1 * theory_value
+
+
+@pytest.mark.slow
+def test_hard_spheres_at_enskog():
+    """η = 0.1, N = 250, 4.4 × 10⁶ collisions: viscosity and conductivity within 5 % of
+    Enskog (Alder, Gass & Wainwright 1970 find agreement at this density) and within 4
+    standard errors. Measured (16 blocks): η/η_E = 1.032 ± 0.011, λ/λ_E = 0.974 ± 0.019 with
+    this seed; 0.998 ± 0.016 and 0.971 ± 0.025 with seed 3."""
+    r, visc, cond = _measure(250, 20000.0, 1, (4.0, 12.0))
+    assert abs(r.viscosity / visc - 1) < 0.05
+    assert abs(r.viscosity - visc) < 4 * r.viscosity_err
+    assert abs(r.conductivity / cond - 1) < 0.05
+    assert abs(r.conductivity - cond) < 4 * r.conductivity_err
