@@ -19,7 +19,8 @@ SRC = pathlib.Path(edmd.__file__).resolve().parent
 LAYERS = {
     "edmd.engine": 0,
     # models and small utilities every layer may use
-    "edmd.errors": 1, "edmd.restitution": 1, "edmd.boundary": 1, "edmd.driving": 1,
+    "edmd.errors": 1, "edmd.restitution": 1, "edmd.roughness": 1, "edmd.boundary": 1,
+    "edmd.driving": 1,
     "edmd.io.files": 1,
     "edmd.state": 2,
     # file formats: trajectory (GSD) and config (TOML) know the State and the models
