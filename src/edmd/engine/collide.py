@@ -50,6 +50,19 @@ def restitution_of(kind, params, impact_speed, since_1, since_2):
 
 
 @kernel(inline="always")
+def opposite_kicks(i, j, P, ai, aj, e0, e1, e2, dim):
+    """Change i's velocity by −ai (e0, e1, e2) and j's by +aj (e0, e1, e2) (an impulse along
+    e and its reaction, per unit mass); the z components only in 3D."""
+    P[i, V] -= ai * e0
+    P[i, V + 1] -= ai * e1
+    P[j, V] += aj * e0
+    P[j, V + 1] += aj * e1
+    if dim == 3:
+        P[i, V + 2] -= ai * e2
+        P[j, V + 2] += aj * e2
+
+
+@kernel(inline="always")
 def collide(i, j, particles, box, model, inv_scale, since_i, since_j):
     """Apply the collision of i and j, both synchronised to the same time.
 
@@ -89,15 +102,7 @@ def collide(i, j, particles, box, model, inv_scale, since_i, since_j):
     mj = mass[j]
     mu = mi * mj / (mi + mj)
     J = (1.0 + eps) * mu * g
-    ai = J / mi
-    aj = J / mj
-    P[i, V] -= ai * e0
-    P[i, V + 1] -= ai * e1
-    P[j, V] += aj * e0
-    P[j, V + 1] += aj * e1
-    if dim == 3:
-        P[i, V + 2] -= ai * e2
-        P[j, V + 2] += aj * e2
+    opposite_kicks(i, j, P, J / mi, J / mj, e0, e1, e2, dim)
     virial = 0.5 * (P[i, D] + P[j, D]) * (-J) * inv_scale
     lost = 0.5 * (1.0 - eps * eps) * mu * g * g * inv_scale * inv_scale
     return True, virial, lost
@@ -171,23 +176,9 @@ def collide_rough(i, j, particles, dim, e0, e1, e2, g, eps, roughness, inv_scale
     if roughness[0] == ROUGH_WALTON and tt > 0.0:
         beta = walton_beta(beta, roughness[3], eps, q, g, tt)
     kt = (1.0 + beta) * mu * q / (1.0 + q)
-    P[i, V] -= ai * e0
-    P[i, V + 1] -= ai * e1
-    P[j, V] += aj * e0
-    P[j, V + 1] += aj * e1
-    if dim == 3:
-        P[i, V + 2] -= ai * e2
-        P[j, V + 2] += aj * e2
+    opposite_kicks(i, j, P, ai, aj, e0, e1, e2, dim)
     # the tangential impulse on i is -kt g_t
-    bi = kt / mi
-    bj = kt / mj
-    P[i, V] -= bi * t0
-    P[i, V + 1] -= bi * t1
-    P[j, V] += bj * t0
-    P[j, V + 1] += bj * t1
-    if dim == 3:
-        P[i, V + 2] -= bi * t2
-        P[j, V + 2] += bj * t2
+    opposite_kicks(i, j, P, kt / mi, kt / mj, t0, t1, t2, dim)
     # n × Δp = -kt (n × g_t); Δω = -(n × Δp)/(q m a) for each partner
     x0 = e1 * t2 - e2 * t1
     x1 = e2 * t0 - e0 * t2
