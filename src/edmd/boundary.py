@@ -5,7 +5,8 @@ velocity component normal to the wall after a particle hits it. The compiled eng
 Python objects, so each wall also *lowers* itself to ``(kind, params)``, an integer code and up
 to :data:`N_WALL_PARAMS` floats that :func:`edmd.engine.walls.reflect` (a moving wall:
 :func:`edmd.engine.walls.on_wall`) evaluates with the same formula (tested against each other:
-the plane rules directly, the moving wall through the oracle). :class:`Boundaries` says, axis by axis, which walls the box has.
+the plane rules directly, the moving wall through the oracle). :class:`Boundaries` says,
+axis by axis, which walls the box has.
 
 Geometry: the box is [0, L_k) along every axis. On an axis with walls, the walls are the planes
 x_k = 0 (the *lower* wall) and x_k = L_k (the *upper* one); a particle of diameter σ touches

@@ -184,8 +184,8 @@ def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
     evenly strided, always including the last one), the walls of axes ``walls`` drawn. Sizes
     are multiples of 16 (H.264)."""
     import gsd.hoomd
-    from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     from .io.trajectory import frame_to_state
 

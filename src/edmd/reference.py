@@ -41,8 +41,9 @@ Walls (``boundaries``, :mod:`edmd.boundary`; deterministic kinds only: :class:`~
 :class:`~edmd.SawtoothWall`, :class:`~edmd.SinusoidalWall`). On a walled axis there are no
 images (no shift, no minimum image) and a particle of radius a meets the walls at x = a and
 x = L − a; the next wall hit of every particle competes with the next pair collision, and a hit
-sets the normal velocity component by the wall's :meth:`~edmd.boundary.WallModel.reflect`. Hits are recorded separately from the
-collisions (``wall_hits``) with the momentum and energy each wall received.
+sets the normal velocity component by the wall's :meth:`~edmd.boundary.WallModel.reflect`.
+Hits are recorded separately from the collisions (``wall_hits``) with the momentum and energy
+each wall received.
 
 Sinusoidal walls (:class:`~edmd.SinusoidalWall`) move: the wall is s(t) = A (1 − cos(ω t + φ))
 inside its face. A particle's next hit is found independently of the engine's bounded search:

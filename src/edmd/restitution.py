@@ -176,7 +176,7 @@ class Viscoelastic(RestitutionModel):
     eps_min = 1.0 - C1_VISCOELASTIC**2 / (4.0 * C2_VISCOELASTIC)
 
     @classmethod
-    def from_restitution(cls, eps: float, impact_speed: float) -> "Viscoelastic":
+    def from_restitution(cls, eps: float, impact_speed: float) -> Viscoelastic:
         """The model whose ε equals ``eps`` at normal impact speed ``impact_speed``.
 
         ``eps`` must lie in (ε_min, 1], ε_min ≈ 0.583, the range the series covers.
@@ -186,7 +186,8 @@ class Viscoelastic(RestitutionModel):
             raise _bad("eps", f"the viscoelastic series cannot give eps = {eps}: its minimum is "
                               f"{cls.eps_min:.4f}; choose eps above that or use Constant/TC")
         if not impact_speed > 0:
-            raise _bad("impact_speed", f"impact speed out of range: must be > 0, got {impact_speed}")
+            raise _bad("impact_speed",
+                       f"impact speed out of range: must be > 0, got {impact_speed}")
         # Smaller root of C2 x^2 - C1 x + (1 - eps) = 0: the branch where eps falls with speed.
         disc = C1_VISCOELASTIC**2 - 4.0 * C2_VISCOELASTIC * (1.0 - eps)
         x = (C1_VISCOELASTIC - math.sqrt(disc)) / (2.0 * C2_VISCOELASTIC)
@@ -213,7 +214,8 @@ def as_model(restitution) -> RestitutionModel:
     if isinstance(restitution, RestitutionModel):
         return restitution
     if isinstance(restitution, bool):
-        raise InvalidParameterError("restitution must be a number in [0, 1] or a model object, got a bool")
+        raise InvalidParameterError(
+            "restitution must be a number in [0, 1] or a model object, got a bool")
     return Constant(restitution)
 
 

@@ -24,8 +24,8 @@ from . import boundary as _boundary
 from . import driving as _driving
 from . import restitution as _restitution
 from . import roughness as _roughness
-from .engine import layout as _L
 from .engine import drive as _drive
+from .engine import layout as _L
 from .engine import loop as _loop
 from .engine import state as _E
 from .engine import transport as _transport
@@ -33,8 +33,13 @@ from .engine.cells import cell_skin, cell_width, grid_shape
 from .engine.queue import ID, KEY, QOFF, heap_build
 from .engine.storage import resort, spatial_order
 from .engine.validate import check_state, require_memory, simulation_bytes
-from .errors import (CheckpointError, InelasticCollapseError, InvalidParameterError,
-                     InvalidStateError, SimulationError)
+from .errors import (
+    CheckpointError,
+    InelasticCollapseError,
+    InvalidParameterError,
+    InvalidStateError,
+    SimulationError,
+)
 from .io.files import atomic_file
 from .state import State
 
@@ -297,9 +302,9 @@ class Simulation:
         ``sim.translational_temperature`` is Σ m (v − V_cm)²/(d N), ``sim.rotational_temperature``
         Σ I ω²/(f N) with f = 1 (2D) or 3 (3D) rotational degrees of freedom.
     seed : the seed (a non-negative int, default 0) of the engine's random draws (thermal
-        walls, kicks): the same state, settings and seed give the same run; give independent replicas
-        different seeds. The stream's state is part of every checkpoint: a resumed run draws
-        what an uninterrupted one would.
+        walls, kicks): the same state, settings and seed give the same run; give independent
+        replicas different seeds. The stream's state is part of every checkpoint: a resumed run
+        draws what an uninterrupted one would.
     transport : if True, accumulate the Einstein–Helfand moments (:attr:`helfand`) from which
         :mod:`edmd.analysis.transport` measures the shear viscosity and the thermal
         conductivity (O(1) work per collision; the trajectory is the same). A periodic box
@@ -314,7 +319,8 @@ class Simulation:
                  resort_every: int | None = None, boundaries=None, gravity=None,
                  driving=None, seed: int = 0, roughness=None, transport: bool = False):
         if not isinstance(state, State):
-            raise InvalidParameterError(f"Simulation needs an edmd.State, got {type(state).__name__}")
+            raise InvalidParameterError(
+                f"Simulation needs an edmd.State, got {type(state).__name__}")
         n, dim = state.n, state.dim
         if rescale_temperature is None:
             rescale_temperature = state.temperature
@@ -365,7 +371,8 @@ class Simulation:
         else:
             ncell, cellw = grid_shape(state.box, cell_width(n, state.box, dmax))
         if np.any(ncell < 3):
-            raise InvalidParameterError("the box needs at least 3 cells per axis")  # State checks this
+            # State checks this
+            raise InvalidParameterError("the box needs at least 3 cells per axis")
         ncells = int(np.prod(ncell))
         require_memory(simulation_bytes(n, dim, ncells, capacity, rough),
                        f"a Simulation of {n} particles in {dim}D")
@@ -445,7 +452,8 @@ class Simulation:
             raise InvalidParameterError(
                 f"shell must be a number in (0, 10] (diameters), got {shell!r}")
         self.shell = float(shell)
-        self.rescale_every = 0 if rescale_every is None else _nonneg_int(rescale_every, "rescale_every")
+        self.rescale_every = (0 if rescale_every is None
+                              else _nonneg_int(rescale_every, "rescale_every"))
         if self.rescale_every and np.any(self.gravity):
             raise InvalidParameterError(
                 "rescale_every cannot be combined with gravity (the field sets its own energy "
@@ -516,7 +524,7 @@ class Simulation:
                 return
 
     # ------------------------------------------------------------------ running
-    def run(self, collisions: int | None = None, time: float | None = None) -> "Simulation":
+    def run(self, collisions: int | None = None, time: float | None = None) -> Simulation:
         """Advance by ``collisions`` more pair collisions or ``time`` more time, whichever is
         reached first (at least one is required). A time stop lands exactly on the requested
         time. Returns self. :meth:`run_until` takes absolute targets instead."""
@@ -531,7 +539,7 @@ class Simulation:
         self._run_until(stop_c, stop_t)
         return self
 
-    def run_until(self, collisions: int | None = None, time: float | None = None) -> "Simulation":
+    def run_until(self, collisions: int | None = None, time: float | None = None) -> Simulation:
         """Advance until the total collision count reaches ``collisions`` or the total time
         reaches ``time``, whichever comes first (at least one is required). A time stop lands
         exactly on ``time``; a target already reached does nothing. Returns self."""
@@ -544,7 +552,7 @@ class Simulation:
         self._run_until(stop_c, stop_t)
         return self
 
-    def attach(self, observer) -> "Simulation":
+    def attach(self, observer) -> Simulation:
         """Call ``observer(sim)`` at the instants it asks for during later runs.
 
         An observer has a method ``next_trigger(sim) -> (collisions, time)`` giving the absolute
@@ -923,7 +931,7 @@ class Simulation:
         return meta, data
 
     @classmethod
-    def load(cls, path) -> "Simulation":
+    def load(cls, path) -> Simulation:
         """A Simulation continuing exactly where ``save`` left it."""
         meta, data = cls.read_checkpoint(path)
         sim = cls.__new__(cls)

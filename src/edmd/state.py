@@ -171,7 +171,8 @@ class State:
         if b.ndim == 0:
             b = np.full(dim, float(b))
         if b.shape != (dim,):
-            raise InvalidStateError(f"box must be a scalar or have {dim} lengths, got shape {b.shape}")
+            raise InvalidStateError(
+                f"box must be a scalar or have {dim} lengths, got shape {b.shape}")
         if np.any(b <= 0):
             raise InvalidStateError(f"box lengths must be positive, got {b.tolist()}")
         d = _per_particle(diameters, n, "diameters")
@@ -208,7 +209,7 @@ class State:
 
     @classmethod
     def _trusted(cls, positions, velocities, box, diameters, masses, images,
-                 angular_velocities=None) -> "State":
+                 angular_velocities=None) -> State:
         """A State around arrays that are already valid, wrapped and owned (the engine's
         read-out): no copies, no checks."""
         st = cls.__new__(cls)
@@ -297,13 +298,14 @@ class State:
         """Positions plus image counts times box lengths (for displacements)."""
         return self.positions + self.images * self.box
 
-    def copy(self) -> "State":
+    def copy(self) -> State:
         return State(self.positions, self.velocities, self.box, self.diameters, self.masses,
                      self.images, check_overlaps=False, angular_velocities=self._spins)
 
     def __repr__(self):
         return (f"State(n={self.n}, dim={self.dim}, box={self.box.tolist()}, "
-                f"packing_fraction={self.packing_fraction:.4g}, temperature={self.temperature:.4g})")
+                f"packing_fraction={self.packing_fraction:.4g}, "
+                f"temperature={self.temperature:.4g})")
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -311,7 +313,7 @@ class State:
                box=None, temperature: float = 1.0, diameters=1.0, masses=1.0, seed=None,
                velocity_distribution: str = "maxwell", method: str = "auto",
                melt: float | None = None, allow_large: bool = False, walls="",
-               spin_temperature: float | None = None, inertia: float | None = None) -> "State":
+               spin_temperature: float | None = None, inertia: float | None = None) -> State:
         """N non-overlapping particles at random positions with random velocities.
 
         Give exactly one of ``packing_fraction`` (the box is cubic/square) or ``box``.
@@ -358,11 +360,13 @@ class State:
 
     @classmethod
     def _random(cls, n, dim, packing_fraction, box, temperature, diameters, masses, seed,
-                velocity_distribution, method, melt, walled=()) -> "State":
+                velocity_distribution, method, melt, walled=()) -> State:
         # before any array of n entries: the least any placement needs
         _require(n, dim, "rsa")
-        if not (isinstance(temperature, (int, float)) and math.isfinite(temperature) and temperature > 0):
-            raise InvalidStateError(f"temperature must be a positive finite number, got {temperature!r}")
+        if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)
+                and temperature > 0):
+            raise InvalidStateError(
+                f"temperature must be a positive finite number, got {temperature!r}")
         d = _per_particle(diameters, n, "diameters")
         m = _per_particle(masses, n, "masses")
         vol_particles = particle_volumes(d, dim).sum()
@@ -381,7 +385,8 @@ class State:
             if b.ndim == 0:
                 b = np.full(dim, float(b))
             if b.shape != (dim,) or np.any(b <= 0):
-                raise InvalidStateError(f"box must be {dim} positive lengths, got {np.asarray(box).tolist()}")
+                raise InvalidStateError(
+                    f"box must be {dim} positive lengths, got {np.asarray(box).tolist()}")
             eta = vol_particles / np.prod(b)
         if eta > MAX_PACKING[dim] + 1e-12:
             raise InvalidStateError(

@@ -572,7 +572,7 @@ def cooling_run(state, eps, collisions_per_particle: float = 50.0, samples: int 
     times, cs, temps, a2s = [], [], [], []
     pos, unw, vel = [], [], []
     done = 0
-    for k, target in enumerate(stops):
+    for target in stops:
         if target > done:
             sim.run(collisions=int(target - done))
             done = int(target)

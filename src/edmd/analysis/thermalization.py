@@ -49,7 +49,7 @@ from ..errors import InvalidParameterError
 from ..state import per_particle_to_collisions
 from . import theory
 from .result import Result, mean_over_seeds
-from .velocities import _reduced_velocities, _fit
+from .velocities import _fit, _reduced_velocities
 
 __all__ = [
     "A2_SE_COEFFICIENT", "DEFAULT_HOLD", "boltzmann_h", "sonine_a2",
@@ -199,7 +199,8 @@ class RelaxationCriteria(Result):
             ax.axhline(1.0, color="k", lw=0.6)
             ax.set_ylabel("reduced χ²")
         else:
-            raise InvalidParameterError(f"which must be 'a2', 'kurtosis', 'H' or 'chi2', got {which!r}")
+            raise InvalidParameterError(
+                f"which must be 'a2', 'kurtosis', 'H' or 'chi2', got {which!r}")
         ax.set_xlabel("collisions per particle c")
         ax.legend(fontsize=7)
         return ax

@@ -14,7 +14,8 @@ Every shear component serves: the off-diagonal A_ab and, in an isotropic fluid, 
 normal combinations (A_xx − A_yy)/2 and (in 3D) (A_xx + A_yy − 2 A_zz)/(2√3), whose spread grows
 at the same rate (the bulk viscosity cancels); every axis serves for B. The slope is fitted
 between two lags, τ_lo and τ_hi, so that the short-time (ballistic) part of the spread, a
-constant offset at long times, drops out (a least-squares line over lags in between). The error comes from independent blocks of the run.
+constant offset at long times, drops out (a least-squares line over lags in between). The
+error comes from independent blocks of the run.
 
 Units: η in √(m T)/σ^{d−1}, λ in √(T/m)/σ^{d−1} (k_B = 1) for unit mass and diameter.
 """

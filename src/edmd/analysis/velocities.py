@@ -79,7 +79,8 @@ def _mass_array(masses, n: int) -> np.ndarray:
     try:
         m = np.asarray(masses, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidParameterError(f"masses must be a number or an array, got {masses!r}") from None
+        raise InvalidParameterError(
+            f"masses must be a number or an array, got {masses!r}") from None
     if m.ndim == 0:
         m = np.full(n, float(m))
     if m.shape != (n,):

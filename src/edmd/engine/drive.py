@@ -23,8 +23,8 @@ that a re-sort of the storage (:mod:`edmd.engine.storage`) does not change the r
 
 import numpy as np
 
-from .jit import kernel
 from .geometry import advance
+from .jit import kernel
 from .layout import V
 from .state import ENERGY, SCALE
 from .walls import gaussian, uniform

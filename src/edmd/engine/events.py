@@ -34,15 +34,30 @@ import numpy as np
 
 from .cells import cell_insert, cell_remove, linear_index
 from .collide import collide
-from .jit import kernel
+from .drive import on_kick
 from .geometry import advance
+from .jit import kernel
 from .layout import X
 from .neighbours import rebuild
-from .drive import on_kick
-from .walls import on_wall
+from .state import (
+    BAD_I,
+    BAD_J,
+    BASE,
+    COLLISIONS,
+    CROSSINGS,
+    DISSIPATED,
+    DMIN,
+    ENERGY,
+    IDLE,
+    MASS,
+    REBUILDS,
+    SCALE,
+    STALE,
+    TRUE_NOW,
+    VIRIAL,
+)
 from .transport import after_collision, before_collision, tracked
-from .state import (BAD_I, BAD_J, BASE, COLLISIONS, CROSSINGS, DISSIPATED, DMIN, ENERGY, IDLE,
-                    MASS, REBUILDS, SCALE, STALE, TRUE_NOW, VIRIAL)
+from .walls import on_wall
 
 NO_EVENT = -1_000_000
 #: the particle has moved δ from its list's centre (neighbour scheme)

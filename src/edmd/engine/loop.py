@@ -21,10 +21,20 @@ from .layout import D, T, V, X
 from .neighbours import build_all
 from .predict import predict_event
 from .prefetch import prefetch
-from .queue import (heap_build, heap_top, heap_update, likely_next, prefetch_refill,
-                    shift_keys)
-from .state import (BASE, COLLISIONS, ENERGY,
-                    EVENTS, IDLE, MASS, REBASES, RESCALES, SCALE, T_NOW, TRUE_NOW)
+from .queue import heap_build, heap_top, heap_update, likely_next, prefetch_refill, shift_keys
+from .state import (
+    BASE,
+    COLLISIONS,
+    ENERGY,
+    EVENTS,
+    IDLE,
+    MASS,
+    REBASES,
+    RESCALES,
+    SCALE,
+    T_NOW,
+    TRUE_NOW,
+)
 
 STOP_COLLISIONS = 0
 STOP_TIME = 1
@@ -176,7 +186,8 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
     What an event is and which handler runs it is decided in one place,
     :func:`edmd.engine.events.dispatch`; the loop only pops events, stops, runs the
     whole-system operations at collision counts and re-predicts. Prediction, the calendar
-    update and the handlers (collision rule, cell-list moves) are inlined here: a call passes every array as a struct of seven words, a dozen arrays per prediction,
+    update and the handlers (collision rule, cell-list moves) are inlined here: a call passes
+    every array as a struct of seven words, a dozen arrays per prediction,
     which measured 10–18 % of the loop once the reference counting was gone (``jit``). Their
     code then compiles under this function's error model, NumPy's (no ZeroDivisionError), which
     the branch-free pair test relies on. Every kind of event ends in the one re-prediction block

@@ -110,7 +110,8 @@ def random_sequential_addition(diam, box, seed, max_attempts):
     ``max_attempts`` times in a row. Uses Numba's own generator seeded with ``seed``, so the
     result depends only on the arguments.
     """
-    np.random.seed(seed)
+    # compiled code has only NumPy's legacy generator (Numba keeps its own state for it)
+    np.random.seed(seed)  # noqa: NPY002
     n = diam.shape[0]
     dim = box.shape[0]
     dmax = 0.0
@@ -132,9 +133,9 @@ def random_sequential_addition(diam, box, seed, max_attempts):
             small = True
     for i in range(n):
         placed = False
-        for attempt in range(max_attempts):
+        for _attempt in range(max_attempts):
             for k in range(dim):
-                x[k] = np.random.random() * box[k]
+                x[k] = np.random.random() * box[k]  # noqa: NPY002
             ok = True
             if small:
                 for j in range(i):

@@ -8,8 +8,7 @@ import numpy as np
 
 from .cells import crossing_time
 from .drive import driven
-from .events import (KICK_CODE, REBUILD_CODE, RECHECK_CODE, crossing_code, listed,
-                     wall_code)
+from .events import KICK_CODE, REBUILD_CODE, RECHECK_CODE, crossing_code, listed, wall_code
 from .geometry import collision_time
 from .gravity import crossing_time_falling, wall_time_falling
 from .jit import kernel

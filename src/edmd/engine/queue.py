@@ -17,7 +17,8 @@ event costs one write into its bucket.
 Arrays: ``queue`` (float64, NQ rows × 2): rows 0..QOFF−1 a header (heap size m, T0, Δ, cur,
 and the refill cursor of :func:`prefetch_refill` with its bucket),
 row QOFF + s the heap slot s (``KEY`` time, ``ID`` particle, an integer stored exactly as a
-float); the four children of slot s are one 64-byte line (the table in :mod:`edmd.engine.state` aligns
+float); the four children of slot s are one 64-byte line (the table in
+:mod:`edmd.engine.state` aligns
 the array).
 ``hpos`` (int32, N × 3): [i, 0] the slot of i, or −1 − b in bucket b; [i, 1], [i, 2] the next
 and previous particle of the bucket list (−1 at its ends). ``qkey`` (float64, N): the time of a

@@ -55,7 +55,8 @@ WALL_PARAMS = 4
 class Particles(NamedTuple):
     """Per-particle arrays, in engine order (engine particle k is the user's ``order[k]``)."""
 
-    P: np.ndarray       # (N, WIDTH) float64 records: position at the particle's clock, velocity, clock, diameter
+    P: np.ndarray       # (N, WIDTH) float64 records: position at the particle's clock,
+                        # velocity, clock, diameter
     mass: np.ndarray    # (N,) float64
     ncoll: np.ndarray   # (N,) int64 collisions of each particle: an event's validity stamp
     tlast: np.ndarray   # (N,) float64 true time of the last collision (-inf: none)
@@ -81,7 +82,7 @@ class Grid(NamedTuple):
     period: np.ndarray  # (d,) the image shift across each axis: box[k], NaN on walled axes
                         # (derived, not stored): a pair "across" a wall then never meets
     g_norm: float       # |g| (derived): 0 without gravity, the kernels' test for it
-    walls: "Walls"      # the box's walls (no rows: a periodic box)
+    walls: Walls      # the box's walls (no rows: a periodic box)
 
 
 class Walls(NamedTuple):

@@ -55,13 +55,27 @@ import numpy as np
 from numba import njit
 
 from .cells import cell_skin
-from .layout import D, INDEX, T, V, X
 from .collide import ROUGH_CONSTANT, ROUGH_SMOOTH, ROUGH_WALTON
 from .events import KICK_CODE, NO_EVENT, REBUILD_CODE, RECHECK_CODE, WALL_CODE
-from .walls import KIND_SINUSOIDAL, SINE_MIN_STEP
+from .layout import INDEX, D, T, V, X
 from .queue import ID, KEY, QOFF
-from .state import (BAD_I, BAD_J, BASE, COLLISIONS, COUNTS, DMIN, FIELDS, MASS, REALS, SCALE,
-                    T_NOW, TRUE_NOW, shape_of, sizes)
+from .state import (
+    BAD_I,
+    BAD_J,
+    BASE,
+    COLLISIONS,
+    COUNTS,
+    DMIN,
+    FIELDS,
+    MASS,
+    REALS,
+    SCALE,
+    T_NOW,
+    TRUE_NOW,
+    shape_of,
+    sizes,
+)
+from .walls import KIND_SINUSOIDAL, SINE_MIN_STEP
 
 #: relative round-off allowed where the engine rounds (clocks, positions in their cells)
 _ROUND = 1e-9
@@ -329,7 +343,8 @@ def _neighbours(a, n, dim):
     if not back.all():
         i, j = int(owners[_at(~back)]), int(members[_at(~back)])
         return f"array 'nbr': particle {j} is in the list of {i} but not {i} in the list of {j}"
-    return _finite_columns("centre", centre, range(dim), ["list centre x", "list centre y", "list centre z"])
+    return _finite_columns("centre", centre, range(dim),
+                           ["list centre x", "list centre y", "list centre z"])
 
 
 def _events(a, n, dim):
@@ -380,7 +395,8 @@ def _calendar(a, n, dim):
         return (f"the calendar's origin queue[0, 1] = {t0} and bucket width queue[1, 0] = "
                 f"{width} must be finite, the width positive")
     if not (_integral(cur) and 0 <= cur <= nb - 1):
-        return f"the calendar's current bucket queue[1, 1] = {cur} is not an integer in [0, {nb - 1}]"
+        return (f"the calendar's current bucket queue[1, 1] = {cur} is not an integer in "
+                f"[0, {nb - 1}]")
     if not (_integral(cursor) and -1 <= cursor < n and _integral(cursor_bucket)
             and 0 <= cursor_bucket < nb):
         return (f"the calendar's refill cursor queue[2] = ({cursor}, {cursor_bucket}) is not a "
@@ -469,7 +485,8 @@ def _roughness(a, n, dim):
     """The lowered roughness model (edmd.roughness: kind, β, q, μ) and the spins it needs:
     rows exactly when the kind is rough, finite, ω_z only in 2D."""
     rough, spin = a["roughness"], a["spin"]
-    p = _finite("roughness", rough, " (roughness model parameters)") or _finite("spin", spin.reshape(-1))
+    p = (_finite("roughness", rough, " (roughness model parameters)")
+         or _finite("spin", spin.reshape(-1)))
     if p:
         return p
     kind = rough[0]

@@ -1,8 +1,7 @@
 """Files of a run: TOML configs (:mod:`edmd.io.config`) and GSD trajectories
 (:mod:`edmd.io.trajectory`). Checkpoints are :meth:`edmd.Simulation.save` files."""
 
-from .config import (Config, ConfigError, example_config, load_config, parse_config,
-                     resolve)
+from .config import Config, ConfigError, example_config, load_config, parse_config, resolve
 
 __all__ = ["Config", "ConfigError", "example_config", "load_config", "parse_config", "resolve",
            "TrajectoryWriter", "read_frame", "frame_count"]
