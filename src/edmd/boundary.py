@@ -305,8 +305,16 @@ class Boundaries:
             raise InvalidParameterError("a 2D system has no z axis: put the walls on x or y")
 
     def wall(self, k: int, upper: bool) -> WallModel | None:
-        pair = self.walls[AXES[k]]
+        """The lower (``upper`` False) or upper wall of axis k; None on a periodic axis."""
+        pair = self.walls[AXES[int(k)]]
         return None if pair is None else pair[1 if upper else 0]
+
+    def wall_at(self, k: int, upper: bool) -> WallModel:
+        """:meth:`wall` of an axis that must have walls (an InvalidParameterError if not)."""
+        wall = self.wall(k, upper)
+        if wall is None:
+            raise InvalidParameterError(f"axis {AXES[int(k)]} is periodic: it has no walls")
+        return wall
 
     @property
     def periodic_everywhere(self) -> bool:
@@ -333,7 +341,7 @@ class Boundaries:
         params = np.zeros((2 * dim, N_WALL_PARAMS))
         for k in self.axes(dim):
             for upper in (0, 1):
-                code, p = self.wall(k, bool(upper)).lower()
+                code, p = self.wall_at(k, bool(upper)).lower()
                 kind[2 * k + upper] = code
                 params[2 * k + upper, :p.shape[0]] = p
         return kind, params
@@ -347,7 +355,7 @@ class Boundaries:
         """Raise InvalidParameterError unless every walled axis holds both walls' full
         excursions plus a particle of diameter ``dmax``."""
         for k in self.axes(len(box)):
-            low, high = self.wall(k, False).reach, self.wall(k, True).reach
+            low, high = self.wall_at(k, False).reach, self.wall_at(k, True).reach
             if low + high + dmax >= box[k]:
                 raise InvalidParameterError(
                     f"the walls of axis {AXES[k]} come {low:g} and {high:g} into the box (twice "
@@ -398,8 +406,8 @@ def wall_overlap(positions: np.ndarray, diameters: np.ndarray, box: np.ndarray,
     radius = 0.5 * diameters * (1.0 - tol)
     for k in boundaries.axes(positions.shape[1]):
         x = positions[:, k]
-        low = np.flatnonzero(x < radius + boundaries.wall(k, False).offset(time))
-        high = np.flatnonzero(x > box[k] - radius - boundaries.wall(k, True).offset(time))
+        low = np.flatnonzero(x < radius + boundaries.wall_at(k, False).offset(time))
+        high = np.flatnonzero(x > box[k] - radius - boundaries.wall_at(k, True).offset(time))
         for idx, upper in ((low, False), (high, True)):
             if idx.size:
                 return int(idx[0]), k, upper

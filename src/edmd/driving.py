@@ -41,6 +41,9 @@ class DrivingModel:
     def lower(self) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def to_dict(self) -> dict:  # pragma: no cover - abstract
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class WhiteNoise(DrivingModel):

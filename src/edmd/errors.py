@@ -40,6 +40,10 @@ class InvalidStateError(EdmdError, ValueError):
 class InvalidParameterError(EdmdError, ValueError):
     """A model or run parameter is out of range (restitution outside [0, 1], negative time...)."""
 
+    #: the constructor argument the error is about, when a model names it (the config maps it
+    #: back to the key of its table)
+    parameter: str | None = None
+
 
 class CheckpointError(EdmdError, ValueError):
     """A file is not an edmd checkpoint, is truncated, or has an unknown format version."""

@@ -210,7 +210,8 @@ def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
                                                     if np.size(v) == 1}, state.n))
             fig.colorbar(art, cax=cax, label=_values_label(color))
             fig.canvas.draw()
-            img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+            # the Agg canvas (the module's backend) has the pixel buffer
+            img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()  # type: ignore[attr-defined]
             yield img
 
 
@@ -291,7 +292,7 @@ def make_movie(run_dir, out=None, color: str = "speed", fps: float = 8.0, *,
     source = run_source(os.path.dirname(os.path.abspath(traj)))  # before reading the frames
     n_traj = frame_count(traj)
     writer = None
-    mp4_path = stem + ".mp4" if want_mp4 else None
+    mp4_path = stem + ".mp4"
     if want_mp4:
         # ffmpeg reports a file it cannot open on the terminal and imageio-ffmpeg raises a
         # broken pipe quoting its command line: try the file here first, for one clear error
@@ -342,9 +343,10 @@ def make_movie(run_dir, out=None, color: str = "speed", fps: float = 8.0, *,
         os.replace(tmp, gif_path)
     if k < 2:
         notes.append(f"the trajectory has {n_traj} frame(s): the movie is a still")
-    _record(stem, [p for p in (gif_path, mp4_path) if p], source,
+    made_mp4 = mp4_path if want_mp4 else None
+    _record(stem, [p for p in (gif_path, made_mp4) if p], source,
             {"color": color, "fps": float(fps), "frames": k, "max_frames": max_frames})
-    return {"gif": gif_path, "mp4": mp4_path, "frames": k, "trajectory_frames": n_traj,
+    return {"gif": gif_path, "mp4": made_mp4, "frames": k, "trajectory_frames": n_traj,
             "color": color, "fps": float(fps), "notes": notes}
 
 

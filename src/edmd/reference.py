@@ -101,11 +101,11 @@ class ReferenceResult:
     dissipated: float
     virial: float
     #: (H, 3) int64, one row per wall hit (at ``wall_times``): particle, axis, 1 if the upper wall
-    wall_hits: np.ndarray = None
-    wall_times: np.ndarray = None
+    wall_hits: np.ndarray | None = None
+    wall_times: np.ndarray | None = None
     #: (d, 2) normal momentum taken up and kinetic energy put in by each wall
-    wall_impulse: np.ndarray = None
-    wall_work: np.ndarray = None
+    wall_impulse: np.ndarray | None = None
+    wall_work: np.ndarray | None = None
 
 
 def _check_collisions(collisions):
@@ -322,8 +322,8 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
         with np.errstate(divide="ignore"):
             horizon = float(np.min(np.where(spread > 0, (box - sigma_max) / spread, np.inf)))
         # ---- moving walls: look at most one of their periods ahead at a time
-        sines = [bounds.wall(k, bool(u)) for k in np.flatnonzero(walled) for u in (0, 1)]
-        sines = [w for w in sines if isinstance(w, SinusoidalWall)]
+        sines = [w for w in (bounds.wall_at(int(k), bool(u)) for k in np.flatnonzero(walled)
+                             for u in (0, 1)) if isinstance(w, SinusoidalWall)]
         if sines:
             horizon = min(horizon, min(2 * math.pi / w.angular_frequency for w in sines))
             look = min(dt, horizon, math.inf if t_stop is None else t_stop - t)
@@ -353,18 +353,18 @@ def run(state: State, restitution=1.0, collisions: int | None = None,
             r = r + v * (t - t_ref) + 0.5 * field * (t - t_ref) ** 2
             v = v + field * (t - t_ref)
             t_ref = t
-            p_w, k, upper = hit
+            p_w, axis, upper = hit
             inward = -1.0 if upper else 1.0
-            vn = float(v[p_w, k]) * inward
+            vn = float(v[p_w, axis]) * inward
             before = 0.5 * m[p_w] * float(v[p_w] @ v[p_w])
-            wall = bounds.wall(k, bool(upper))
+            wall = bounds.wall_at(axis, bool(upper))
             if isinstance(wall, SinusoidalWall):
                 out = float(wall.reflect(vn, float(m[p_w]), time=t))
             else:
                 out = float(wall.reflect(vn, float(m[p_w])))
-            v[p_w, k] = out * inward
-            wall_impulse[k, upper] += m[p_w] * (out - vn)
-            wall_work[k, upper] += 0.5 * m[p_w] * float(v[p_w] @ v[p_w]) - before
+            v[p_w, axis] = out * inward
+            wall_impulse[axis, upper] += m[p_w] * (out - vn)
+            wall_work[axis, upper] += 0.5 * m[p_w] * float(v[p_w] @ v[p_w]) - before
             hits.append(hit)
             hit_times.append(t)
             empty_steps = 0

@@ -312,6 +312,27 @@ class Simulation:
         change velocities).
     """
 
+    # set by _configure (the settings) and _attach (the engine arrays and their groups), which
+    # a new run and a loaded one share
+    model: _restitution.RestitutionModel
+    roughness: _roughness.RoughnessModel
+    gravity: np.ndarray
+    driving: _driving.DrivingModel | None
+    boundaries: _boundary.Boundaries
+    scheme: str
+    shell: float
+    transport: bool
+    observers: list
+    checkpoint_extra: dict
+    _a: dict
+    _par: _E.Particles
+    _grid: _E.Grid
+    _nb: _E.Neighbours
+    _ev: _E.Events
+    _cal: _E.Calendar
+    _sc: _E.Scalars
+    _model: _E.Model
+
     def __init__(self, state: State, restitution=1.0, *, rescale_every: int | None = None,
                  rescale_temperature: float | None = None, rebase_every: int | None = None,
                  collapse_collisions: int = 100, collapse_rel_dt: float = 1e-9,
@@ -341,7 +362,7 @@ class Simulation:
                                          self.boundaries, tol=1e-9)
             if hit is not None:
                 i, k, upper = hit
-                wall = self.boundaries.wall(k, upper)
+                wall = self.boundaries.wall_at(k, upper)
                 plane = state.box[k] - wall.offset(0.0) if upper else wall.offset(0.0)
                 where = (f"{plane:g}" if wall.reach == 0 else
                          f"{plane:g} (where the moving wall is at time 0)")
@@ -403,7 +424,7 @@ class Simulation:
         a["wall_kind"][:], a["wall_params"][:] = self.boundaries.lower(dim)
         a["gravity"][:] = self.gravity
         a["rng"][:] = np.random.SeedSequence(_nonneg_int(seed, "seed")).generate_state(1, np.uint64)
-        if driven:
+        if self.driving is not None:
             a["kick_params"][:] = self.driving.lower()
             a["engine_of"][order] = np.arange(n)
         fs = a["fs"]
@@ -495,6 +516,7 @@ class Simulation:
                     f"collisions change velocities; drop {' and '.join(clash)} or transport")
         self._kind = int(self.model.lower()[0])
         self.observers = []
+        self.checkpoint_extra = {}  # what a loaded checkpoint carried beside the run
 
     def _attach(self, arrays: dict) -> None:
         """Take ``arrays`` (by the names of :data:`edmd.engine.state.FIELDS`) as the engine

@@ -375,8 +375,8 @@ class State:
                 "give exactly one of packing_fraction= (a square/cubic box is made) or box="
             )
         if packing_fraction is not None:
-            eta = _as_float_array(packing_fraction, "packing_fraction")
-            eta = float(eta) if eta.ndim == 0 else math.nan
+            given = _as_float_array(packing_fraction, "packing_fraction")
+            eta = float(given) if given.ndim == 0 else math.nan
             if not (eta > 0 and math.isfinite(eta)):
                 raise InvalidStateError(f"packing_fraction must be > 0, got {packing_fraction!r}")
             b = np.full(dim, (vol_particles / eta) ** (1.0 / dim))

@@ -110,12 +110,12 @@ def count_in_subboxes(positions, box, sides, center=None, *, chunk: int = 4_000_
     for s in range(s_n):
         for j0 in range(0, m, step):
             cc = c[s, j0:j0 + step]                       # (m', d)
-            a = None                                        # (m', N) sup-norm distance
+            a = np.zeros((cc.shape[0], r.shape[1]))            # (m', N) sup-norm distance
             for al in range(d):
                 da = r[s, :, al][None, :] - cc[:, al][:, None]
                 da -= b[al] * np.rint(da * (1.0 / b[al]))
                 np.abs(da, out=da)
-                a = da if a is None else np.maximum(a, da, out=a)
+                np.maximum(a, da, out=a)
             # side k contains the particle iff a < half[k]; idx = #{half <= a}
             idx = np.searchsorted(half, a, side="right")
             mm = cc.shape[0]

@@ -14,6 +14,7 @@ local flow); with walls the slabs next to a wall hold the depleted layer within 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 
@@ -97,11 +98,9 @@ def profiles(snapshots, axis="y", bins: int = 20, blocks: int = 5) -> Profile:
     slab_volume = float(np.prod(box)) / bins
     per_block = []
     for chunk in np.array_split(np.arange(len(snaps)), blocks):
-        total = None
-        for i in chunk:
-            st = snaps[i]
-            sums = _slab_sums(st.positions, st.velocities, st.masses, box, k, bins)
-            total = sums if total is None else tuple(a + b for a, b in zip(total, sums))
+        parts = (_slab_sums(snaps[i].positions, snaps[i].velocities, snaps[i].masses, box, k,
+                            bins) for i in chunk)
+        total = functools.reduce(lambda a, b: tuple(x + y for x, y in zip(a, b)), parts)
         u, temp = _profile_of(total, dim)
         per_block.append((total[0] / (len(chunk) * slab_volume), temp, u))
     dens = np.array([b[0] for b in per_block])

@@ -661,13 +661,13 @@ def diffusion_coefficient(data, times=None, *, t_min: float, t_max: float | None
         raise InvalidParameterError(
             f"t_max = {t_max} needs blocks longer than {max_lag} samples; each block has {length}")
     dim = x.shape[2]
-    ds = []
+    per_block = []
     for k in range(blocks):
         seg = x[k * length:(k + 1) * length]
         per = _msd_core(seg, max_lag, remove_drift).mean(axis=1)
         p, _ = _slope(np.arange(max_lag + 1) * dt, per, t_min, t_max)
-        ds.append(p[0] / (2.0 * dim))
-    ds = np.array(ds)
+        per_block.append(p[0] / (2.0 * dim))
+    ds = np.array(per_block)
     full = mean_squared_displacement(x, t, max_lag, remove_drift=remove_drift)
     pf, covf = _slope(full.lag, full.msd, t_min, t_max, full.msd_err)
     if blocks > 1:

@@ -877,7 +877,7 @@ def thermalization_study(packing_fractions, n: int, dim: int, seeds, *,
     pt = np.full((ne, ns), math.nan)
     mft = np.full((ne, ns), math.nan)
     te = np.empty(ne)
-    crit = [] if keep_criteria else None
+    crit: list | None = [] if keep_criteria else None
     for i, eta in enumerate(etas):
         row = []
         eta_actual = []
@@ -894,7 +894,7 @@ def thermalization_study(packing_fractions, n: int, dim: int, seeds, *,
             mft[i, j] = sim.time * n / (2.0 * sim.collisions)
             if keep_criteria:
                 row.append(cr)
-        if keep_criteria:
+        if crit is not None:
             crit.append(row)
         te[i] = theory.mean_free_time(float(np.mean(eta_actual)), temperature, 1.0, 1.0, dim=dim)
     mc = np.array([_mean_err(r) for r in pc])
@@ -1102,7 +1102,7 @@ def thermalization_scaling(n_values, packing_fraction: float, seeds, *, dim: int
             b[i, j] = tb.collisions_per_particle
         k = max(len(seeds), math.ceil(rate_particles / int(n)))
         if rate_seeds is None:
-            run_seeds = range(1000, 1000 + k)
+            run_seeds = list(range(1000, 1000 + k))
         else:
             run_seeds = list(rate_seeds)[:k]
             if len(run_seeds) < k:

@@ -126,11 +126,11 @@ def transport_coefficients(times, stress, heat, volume: float, temperature, *,
         raise InvalidParameterError(
             f"{m} samples are too few for {blocks} blocks: record at least {20 * blocks} "
             "(HelfandLog on a finer trigger or a longer run)")
-    dt = np.diff(t)
-    if not (dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-6, atol=0)):
+    steps = np.diff(t)
+    if not (steps[0] > 0 and np.allclose(steps, steps[0], rtol=1e-6, atol=0)):
         raise InvalidParameterError("the samples must be equally spaced in time "
                                     "(HelfandLog with Every(time=dt))")
-    dt = float(dt[0])
+    dt = float(steps[0])
     temp = float(np.mean(temperature))
     if not (temp > 0 and np.isfinite(temp)):
         raise InvalidParameterError(f"temperature must be positive, got {temp!r}")

@@ -106,7 +106,8 @@ class Neighbours(NamedTuple):
 
     centre: np.ndarray  # (N, 3) float64 each particle's position when its list was built
     nbr: np.ndarray     # (N, capacity) the list members
-    count: np.ndarray   # (N,) list lengths
+    # (N,) list lengths; the name shadows tuple.count, which the kernels never call
+    count: np.ndarray  # type: ignore[assignment]
     delta: float        # how far a particle may move from its centre before it rebuilds
 
 
@@ -323,13 +324,18 @@ def groups(arrays: dict, skin: float, kind: int, delta: float):
     def members(group):
         return [arrays[f.name] for f in FIELDS if f.group is group]
 
-    nb = Neighbours(*members(Neighbours), delta)
-    walls = Walls(*members(Walls), arrays["fs"], bool(np.any(arrays["wall_kind"] == 4)))
-    grid = Grid(*members(Grid), skin, period_of(arrays["box"], arrays["wall_kind"]),
+    # the table's rows come first in each group, then the derived members (mypy cannot count
+    # the rows of a list unpacked into a NamedTuple: hence the ignores)
+    nb = Neighbours(*members(Neighbours), delta)  # type: ignore[call-arg]
+    walls = Walls(*members(Walls), arrays["fs"],  # type: ignore[call-arg]
+                  bool(np.any(arrays["wall_kind"] == 4)))
+    grid = Grid(*members(Grid), skin,  # type: ignore[call-arg]
+                period_of(arrays["box"], arrays["wall_kind"]),
                 float(np.sqrt(np.sum(arrays["gravity"] ** 2))), walls)
     return (Particles(*members(Particles)), grid, nb,
             Events(*members(Events)), Calendar(*members(Calendar)),
-            Scalars(*members(Scalars)), Model(kind, *members(Model), Drive(*members(Drive))))
+            Scalars(*members(Scalars)),
+            Model(kind, *members(Model), Drive(*members(Drive))))  # type: ignore[call-arg]
 
 
 @kernel(inline="always")

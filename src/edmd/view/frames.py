@@ -68,7 +68,9 @@ def palette(mode: str) -> list[list[int]]:
     from matplotlib import colormaps
 
     if mode == "species":
-        rgb = np.asarray(colormaps["tab10"].colors)[np.minimum(np.arange(256), 9)]
+        # tab10 is a ListedColormap, which has its colour list
+        rgb = np.asarray(colormaps["tab10"].colors)[  # type: ignore[attr-defined]
+            np.minimum(np.arange(256), 9)]
     else:
         rgb = colormaps["viridis"](np.linspace(0.0, 1.0, 256))[:, :3]
     return (np.round(rgb * 255.0).astype(int)).tolist()

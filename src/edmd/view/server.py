@@ -106,7 +106,7 @@ class ViewServer:
             text = json.dumps(payload)
             for client in list(self.clients):
                 self._spawn(self._send(client, text))
-            if kind == "status" and payload.get("stopped"):
+            if kind == "status" and payload.get("stopped") and self.done is not None:
                 self.done.set()
 
     def _send_frames(self) -> None:
