@@ -87,3 +87,32 @@ def test_movie_3d_cross_section(tmp_path):
     img = next(render_frames(tmp_path / "s" / "trajectory.gsd", max_frames=2))
     assert img.ndim == 3 and img.shape[2] == 3 and img.shape[0] % 16 == 0
     assert np.std(img) > 10  # something was drawn
+
+
+def test_moving_walls_are_drawn_where_the_frame_puts_them(tmp_path):
+    """A frame of a run with a vibrating floor records where the floor is; the movie draws
+    the wall there, not at the box face."""
+    import gsd.hoomd
+    from matplotlib.figure import Figure
+
+    import edmd
+    from edmd.io.trajectory import TrajectoryWriter
+    from edmd.movie import _frame_wall_planes, draw_snapshot
+
+    walls = edmd.Boundaries(y=(edmd.SinusoidalWall(0.5, 2.0), edmd.Wall()))
+    state = edmd.State.random(n=60, dim=2, packing_fraction=0.1, seed=1, walls="y")
+    sim = edmd.Simulation(state, boundaries=walls)
+    sim.run(time=0.6)
+    path = tmp_path / "t.gsd"
+    writer = TrajectoryWriter(path, "w", boundaries=walls)
+    writer.append(sim.state, collisions=sim.collisions, time=sim.time)
+    writer.close()
+    with gsd.hoomd.open(str(path), "r") as traj:
+        planes = _frame_wall_planes(traj[0], state.box)
+    floor = 0.5 * (1 - np.cos(2.0 * sim.time))
+    assert planes[2] == pytest.approx(floor) and planes[3] == pytest.approx(state.box[1])
+    assert np.isnan(planes[0]) and np.isnan(planes[1])
+    ax = Figure().add_subplot()
+    draw_snapshot(sim.state, ax, walls=(1,), wall_planes=planes)
+    drawn = sorted(line.get_ydata()[0] for line in ax.lines)
+    assert drawn == pytest.approx([floor, state.box[1]])

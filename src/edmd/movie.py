@@ -113,10 +113,12 @@ def _ghosts(pos, d, box2):
 
 def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
                   cmap: str = "viridis", title: str | None = None, colorbar: bool = True,
-                  walls=()):
+                  walls=(), wall_planes=None):
     """Draw ``state`` on the matplotlib axes ``ax``: disks to scale, coloured by ``color``
     ("speed" or "density"), the box's walls (``walls``: indices of the walled axes) as thick
-    lines at both ends. Returns the artist (for a colour bar)."""
+    lines, at the box faces or, for walls that move, where ``wall_planes`` puts them ((2d,)
+    planes in box coordinates [0, L), lower and upper wall of each axis; NaN or None: the
+    face). Returns the artist (for a colour bar)."""
     from matplotlib.collections import EllipseCollection
 
     if color not in COLORS:
@@ -149,12 +151,15 @@ def draw_snapshot(state, ax, color: str = "speed", *, vmax: float | None = None,
         art.set_clim(0.0, vmax)
         ax.add_collection(art)
     for k in walls:
-        if k == 0:
-            for x in (0.0, box2[0]):
-                ax.axvline(x, color="0.25", lw=3, clip_on=False)
-        elif k == 1:
-            for y in (0.0, box2[1]):
-                ax.axhline(y, color="0.25", lw=3, clip_on=False)
+        if k > 1:
+            continue  # a 3D box is drawn as its x-y section
+        planes = [0.0, box2[k]]
+        if wall_planes is not None:
+            planes = [float(p) if np.isfinite(p) else face
+                      for p, face in zip(wall_planes[2 * k:2 * k + 2], planes)]
+        line = ax.axvline if k == 0 else ax.axhline
+        for at in planes:
+            line(at, color="0.25", lw=3, clip_on=False)
     if colorbar:
         ax.figure.colorbar(art, ax=ax, label=label, shrink=0.85)
     ax.set_xlabel("x / σ")
@@ -176,6 +181,17 @@ def _frame_title(frame_log, n):
     if temp is not None:
         parts.append(f"T = {float(temp):.3g}")
     return f"N = {n}, " + ", ".join(parts)
+
+
+def _frame_wall_planes(frame, box):
+    """The wall planes a GSD frame records (``log/wall_positions``, file coordinates
+    [−L/2, L/2)) in box coordinates [0, L), or None for a frame without them."""
+    from .io.trajectory import WALL_POSITIONS_KEY
+
+    planes = frame.log.get(WALL_POSITIONS_KEY)
+    if planes is None:
+        return None
+    return np.asarray(planes, float) + np.repeat(np.asarray(box, float), 2) / 2.0
 
 
 def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
@@ -205,6 +221,7 @@ def render_frames(traj_path, color: str = "speed", *, max_frames: int = 150,
             ax = fig.add_axes((0.09, 0.09, 0.72, 0.84))
             cax = fig.add_axes((0.84, 0.12, 0.03, 0.78))
             art = draw_snapshot(state, ax, color, colorbar=False, walls=walls,
+                                wall_planes=_frame_wall_planes(fr, state.box),
                                 title=_frame_title({k: np.asarray(v).reshape(-1)[0]
                                                     for k, v in fr.log.items()
                                                     if np.size(v) == 1}, state.n))
