@@ -51,6 +51,12 @@ def _a2(x2: np.ndarray, k: int) -> float:
     return k / (k + 2.0) * float(np.mean(x2 * x2)) / (m2 * m2) - 1.0 if m2 > 0 else math.nan
 
 
+def _a11(tr2: np.ndarray, rot2: np.ndarray) -> float:
+    """⟨x² y²⟩/(⟨x²⟩⟨y²⟩) − 1 of the particles' weighted squares (pooled)."""
+    denominator = float(np.mean(tr2)) * float(np.mean(rot2))
+    return float(np.mean(tr2 * rot2)) / denominator - 1.0 if denominator > 0 else math.nan
+
+
 def _mean_err(values: np.ndarray) -> tuple[float, float]:
     return float(np.mean(values)), (float(np.std(values, ddof=1) / math.sqrt(values.size))
                                     if values.size > 1 else math.nan)
@@ -60,8 +66,11 @@ def _mean_err(values: np.ndarray) -> tuple[float, float]:
 class TwoTemperatures(Result):
     """Translational and rotational temperatures (mean over snapshots, standard error over
     snapshots: NaN for one), their ratio r = T_rot/T_tr (per snapshot, then averaged) and the
-    Sonine coefficients a2 of √m (v − V_cm) and √I ω (pooled). ``theory_ratio`` a value to
-    compare with (e.g. :func:`edmd.analysis.theory.rough_hcs_temperature_ratio`), or None."""
+    Sonine coefficients a2 of √m (v − V_cm) and √I ω (pooled). ``a11`` is the velocity–spin
+    correlation ⟨m c² I ω²⟩/(⟨m c²⟩⟨I ω²⟩) − 1 (pooled; 0 when speeds and spins are
+    independent), the cumulant a₁₁ of the kinetic theory of rough particles (Santos, Kremer &
+    dos Santos, Phys. Fluids 23, 030604 (2011)). ``theory_ratio`` a value to compare with (e.g.
+    :func:`edmd.analysis.theory.rough_hcs_temperature_ratio`), or None."""
 
     T_tr: float
     T_tr_err: float
@@ -73,6 +82,7 @@ class TwoTemperatures(Result):
     a2_rot: float
     snapshots: int
     theory_ratio: float | None = None
+    a11: float = math.nan
 
     def plot(self, ax=None):
         ax = self._axes(ax)
@@ -110,7 +120,7 @@ def two_temperatures(velocities, angular_velocities, masses, inertia,
     (T_tr, T_tr_err), (T_rot, T_rot_err), (r, r_err) = map(_mean_err, (t_tr, t_rot, ratio))
     return TwoTemperatures(T_tr=T_tr, T_tr_err=T_tr_err, T_rot=T_rot, T_rot_err=T_rot_err,
                            ratio=r, ratio_err=r_err, a2_tr=_a2(tr2, d), a2_rot=_a2(rot2, f),
-                           snapshots=s, theory_ratio=theory_ratio)
+                           snapshots=s, theory_ratio=theory_ratio, a11=_a11(tr2, rot2))
 
 
 @dataclasses.dataclass
