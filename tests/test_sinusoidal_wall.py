@@ -19,7 +19,8 @@ from edmd.errors import InvalidParameterError, InvalidStateError
 
 
 def test_codes_agree_with_engine():
-    assert boundary.KIND_SINUSOIDAL == engine_walls.KIND_SINUSOIDAL == engine_gravity.SINUSOIDAL
+    assert edmd.SinusoidalWall(0.1, 1.0).lower()[0] == engine_walls.KIND_SINUSOIDAL
+    assert engine_walls.KIND_SINUSOIDAL == engine_gravity.SINUSOIDAL
     assert boundary.N_WALL_PARAMS == engine_state.WALL_PARAMS
 
 

@@ -8,14 +8,23 @@ import numpy as np
 import pytest
 
 import edmd
-from edmd import boundary, reference
+from edmd import reference
 from edmd.engine import walls as engine_walls
 from edmd.errors import InvalidParameterError, InvalidStateError
 
 
-def test_kind_codes_agree_with_engine():
-    for name in ("KIND_PERIODIC", "KIND_WALL", "KIND_THERMAL", "KIND_SAWTOOTH"):
-        assert getattr(boundary, name) == getattr(engine_walls, name)
+def test_models_lower_to_the_engines_kind_codes():
+    """The codes live in engine/wall_kinds.py alone; every model lowers to its own."""
+    from edmd.engine import wall_kinds as K
+
+    lowered = {edmd.Wall(): K.KIND_WALL, edmd.ThermalWall(1.0): K.KIND_THERMAL,
+               edmd.SawtoothWall(1.0): K.KIND_SAWTOOTH,
+               edmd.SinusoidalWall(0.1, 1.0): K.KIND_SINUSOIDAL}
+    for model, code in lowered.items():
+        assert model.lower()[0] == code
+    kind, _ = edmd.Boundaries(y=edmd.Wall()).lower(2)
+    assert kind[0] == kind[1] == K.KIND_PERIODIC
+    assert engine_walls.KIND_WALL == K.KIND_WALL  # the rules read the same module
 
 
 def _hit_box(state, b):

@@ -58,15 +58,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .engine.wall_kinds import (
+    KIND_SAWTOOTH,
+    KIND_SINUSOIDAL,
+    KIND_THERMAL,
+    KIND_WALL,
+)
 from .errors import InvalidParameterError, from_tagged_dict
 from .errors import positive_finite as _positive
-
-#: Integer codes shared with the compiled wall rule (``engine/walls.py``, checked by a test).
-KIND_PERIODIC = 0
-KIND_WALL = 1
-KIND_THERMAL = 2
-KIND_SAWTOOTH = 3
-KIND_SINUSOIDAL = 4
 
 #: parameters per lowered wall (the columns of the engine's ``Walls.params``)
 N_WALL_PARAMS = 4

@@ -17,10 +17,9 @@ import numpy as np
 
 from .jit import kernel
 from .layout import D, V, X
+from .wall_kinds import KIND_SINUSOIDAL as SINUSOIDAL
 
 INF = np.inf
-#: the sinusoidal wall's kind (edmd.boundary.KIND_SINUSOIDAL; kept literal, a test checks it)
-SINUSOIDAL = 4
 
 
 @kernel(inline="always", error_model="numpy")

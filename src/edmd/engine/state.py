@@ -37,6 +37,7 @@ from .jit import kernel
 from .layout import INDEX, WIDTH, aligned_copy, aligned_zeros
 from .queue import QOFF, buckets_for
 from .transport import LENGTH as FLUX_LENGTH
+from .wall_kinds import KIND_SINUSOIDAL
 
 REALS = ("t_now", "base", "scale", "true_now", "virial", "dissipated", "energy", "mass", "dmin")
 COUNTS = ("collisions", "events", "crossings", "stale", "bad_i", "bad_j", "rescales", "rebases",
@@ -328,7 +329,7 @@ def groups(arrays: dict, skin: float, kind: int, delta: float):
     # the rows of a list unpacked into a NamedTuple: hence the ignores)
     nb = Neighbours(*members(Neighbours), delta)  # type: ignore[call-arg]
     walls = Walls(*members(Walls), arrays["fs"],  # type: ignore[call-arg]
-                  bool(np.any(arrays["wall_kind"] == 4)))
+                  bool(np.any(arrays["wall_kind"] == KIND_SINUSOIDAL)))
     grid = Grid(*members(Grid), skin,  # type: ignore[call-arg]
                 period_of(arrays["box"], arrays["wall_kind"]),
                 float(np.sqrt(np.sum(arrays["gravity"] ** 2))), walls)

@@ -32,13 +32,7 @@ from .gravity import first_reach
 from .jit import kernel
 from .layout import D, V, X
 from .state import BASE, ENERGY, SCALE
-
-# Same codes as edmd.boundary (kept literal, like the restitution codes; a test checks them).
-KIND_PERIODIC = 0
-KIND_WALL = 1
-KIND_THERMAL = 2
-KIND_SAWTOOTH = 3
-KIND_SINUSOIDAL = 4
+from .wall_kinds import KIND_PERIODIC, KIND_SAWTOOTH, KIND_SINUSOIDAL, KIND_THERMAL, KIND_WALL
 
 INF = np.inf
 
