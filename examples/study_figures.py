@@ -1,4 +1,4 @@
-"""Reproduce Figures 1–5 of the original study (see edmd.study for the choices made).
+"""Reproduce Figures 1–5 of the original study (see edmd.demo.study for the choices made).
 
 Usage:  python examples/study_figures.py [output_directory]      (default ./study-figures)
 """
@@ -11,7 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from edmd.study import study_figures  # noqa: E402
+from edmd.demo.study import study_figures  # noqa: E402
 
 out = sys.argv[1] if len(sys.argv) > 1 else "study-figures"
 summary = study_figures(out)

@@ -19,8 +19,8 @@ SRC = pathlib.Path(edmd.__file__).resolve().parent
 LAYERS = {
     "edmd.engine": 0,
     # models and small utilities every layer may use
-    "edmd.errors": 1, "edmd.restitution": 1, "edmd.boundary": 1, "edmd.driving": 1,
-    "edmd.io.files": 1,
+    "edmd.errors": 1, "edmd.restitution": 1, "edmd.roughness": 1, "edmd.boundary": 1,
+    "edmd.driving": 1, "edmd.io.files": 1,
     "edmd.state": 2,
     # file formats: trajectory (GSD) and config (TOML) know the State and the models
     "edmd.io": 2,
@@ -32,7 +32,7 @@ LAYERS = {
     # rundir: one run directory (run/resume, analyze, report, movie) and its live view
     "edmd.runner": 7, "edmd.analyze": 7, "edmd.report": 7, "edmd.movie": 7, "edmd.view": 7,
     "edmd.sweep": 8, "edmd.sweep_cli": 8,
-    "edmd.study": 9, "edmd.cooling_demo": 9, "edmd.demo": 9,
+    "edmd.demo": 9,
     "edmd.cli": 10,
 }
 

@@ -11,9 +11,9 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from edmd import study  # noqa: E402
 from edmd.analysis import theory  # noqa: E402
 from edmd.analysis.result import mean_over_seeds  # noqa: E402
+from edmd.demo import study  # noqa: E402
 
 
 def test_derived_seeds_are_reproducible_distinct_and_follow_the_base_seed():

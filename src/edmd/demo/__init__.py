@@ -1,19 +1,40 @@
 """The demo study behind ``edmd demo``: the original study reproduced, then the cooling gas.
 
-It writes into one directory: the study's Figures 1–5 (``edmd.study``, 5 seeds derived from
-one base seed, mean ± SE beside the study's numbers), the thermalization rate and times
-against packing fraction and against N, the freely cooling gas (Haff's law for 10^4 disks with
-its kinetic-theory line and the residuals T/T_Haff, the cooling rate per collision, a2 against
-DSMC, and a clustering snapshot — of 127,000 disks, or 5100 with ``quick``), ``summary.json``
-with every number, and ``report.html`` (self-contained, a caption per figure).
+It writes into one directory: the study's Figures 1–5 (:mod:`edmd.demo.study`, 5 seeds
+derived from one base seed, mean ± SE beside the study's numbers), the thermalization rate and
+times against packing fraction and against N, the freely cooling gas (:mod:`edmd.demo.cooling`:
+Haff's law for 10^4 disks with its kinetic-theory line and the residuals T/T_Haff, the cooling
+rate per collision, a2 against DSMC, and a clustering snapshot — of 127,000 disks, or 5100 with
+``quick``), ``summary.json`` with every number, and ``report.html`` (self-contained, a caption
+per figure).
+
+The package imports without a display: its figures are :class:`matplotlib.figure.Figure`
+objects (:mod:`edmd.demo.figures`), not pyplot windows.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 
+import matplotlib
+
+from ..analysis.thermalization import (
+    a2_relaxation_runs,
+    detection_time_slope,
+    thermalization_scaling,
+    thermalization_study,
+)
+from ..errors import InvalidParameterError
+from ..io.files import atomic_file
+from ..report import Section, write_report
+from . import cooling, study
+from .figures import subplots
+from .study import BASE_SEED, derived_seeds
+
+__all__ = ["MEASURED_SECONDS", "run_demo"]
 
 #: Wall time in seconds of one ``edmd demo`` (full) and ``edmd demo --quick``, compiled engine
 #: cached, measured on the project's shared 2-core machine (README and report quote it).
@@ -21,16 +42,8 @@ MEASURED_SECONDS = {"full": 55, "quick": 25}
 
 
 def _thermalization_figure(out: str, quick: bool, log) -> dict:
-    import matplotlib.pyplot as plt
-
-    from .analysis.thermalization import (a2_relaxation_runs, detection_time_slope,
-                                          thermalization_scaling, thermalization_study)
-    from .errors import InvalidParameterError
-
     etas = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6] if not quick else [0.05, 0.2, 0.4]
     n = 1000 if not quick else 400
-    from .study import derived_seeds
-
     # seeds derived from the study's one base seed, like the study figures
     seeds = derived_seeds(n=5 if not quick else 2)
     rate_n = 10_000 if not quick else 4000
@@ -39,11 +52,10 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
         f"({len(rate_seeds)} seeds), χ² and a2-band times at N = {n} ({len(seeds)} seeds)")
     res = thermalization_study(etas, n=n, dim=2, seeds=seeds, duration=20.0, rate_n=rate_n,
                                rate_seeds=rate_seeds)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, (ax1, ax2) = subplots(1, 2, figsize=(11, 4.2))
     res.plot_rate(ax1)
     res.plot(ax2)
     fig.savefig(os.path.join(out, "thermalization_vs_packing_fraction.png"), dpi=110)
-    plt.close(fig)
     ns = [64, 300, 1000, 10_000] if not quick else [64, 300, 1000]
     sc_seeds = derived_seeds(n=5 if not quick else 2)
     log(f"thermalization against N at η = 0.2: N = {ns}, {len(sc_seeds)} seeds")
@@ -62,13 +74,12 @@ def _thermalization_figure(out: str, quick: bool, log) -> dict:
                                                rate_err=eff.rate_err)
         except InvalidParameterError:      # too few sizes with errors (quick, few seeds)
             slopes[key] = None
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, (ax1, ax2) = subplots(1, 2, figsize=(11, 4.2))
     sc.plot(ax1, ax2)
     for key, color, label in (("chi2", "C0", "(a) fit"), ("a2_band", "C1", "(b) fit")):
         if slopes[key] is not None:
             slopes[key].plot(ax1, color=color, label=label)
     fig.savefig(os.path.join(out, "thermalization_vs_n.png"), dpi=110)
-    plt.close(fig)
     log(f"  effective rate of the equal-speed start λ = {eff.rate:.3f} ± {eff.rate_err:.3f}; "
         + "; ".join(f"{k} slope {v.slope:.2f} ± {v.slope_err:.2f} per ln N"
                     for k, v in slopes.items() if v is not None))
@@ -114,11 +125,8 @@ def run_demo(out: str = "edmd-demo", quick: bool = False, log=print) -> str:
     (smaller systems, fewer seeds, no large clustering run), measured on the project's shared
     2-core machine. The report states its own run's time beside this reference.
     """
-    import matplotlib
-
+    # as before the move: any pyplot figure drawn below renders to a file, never a window
     matplotlib.use("Agg")
-    from . import cooling_demo, report, study
-
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
     summary: dict = {"quick": quick}
@@ -126,15 +134,16 @@ def run_demo(out: str = "edmd-demo", quick: bool = False, log=print) -> str:
     summary["study"] = study.study_figures(os.path.join(out, "study"))
     summary["thermalization"] = _thermalization_figure(out, quick, log)
     log("freely cooling granular gas ...")
-    summary["cooling"] = cooling_demo.cooling_figures(out, quick=quick, log=log)
+    summary["cooling"] = cooling.cooling_figures(out, quick=quick, log=log)
     summary["wall_time_seconds"] = time.perf_counter() - t0
-    with open(os.path.join(out, "summary.json"), "w") as f:
+    # atomic: an interrupted demo leaves the previous summary, never half of one
+    with atomic_file(os.path.join(out, "summary.json")) as f:
         json.dump(summary, f, indent=1, default=float)
     ref = MEASURED_SECONDS["quick" if quick else "full"]
     intro = (_INTRO + f" This {'quick ' if quick else ''}run took "
              f"{summary['wall_time_seconds']:.0f} s of wall time (reference: about {ref} s on "
              "2 shared cores with the engine compiled; the first run compiles for ≈ 25 s more).")
-    path = report.write_report(os.path.join(out, "report.html"), "edmd demo study",
+    path = write_report(os.path.join(out, "report.html"), "edmd demo study",
                                _sections(out, summary), intro=intro)
     log(f"done in {summary['wall_time_seconds']:.0f} s; report: {os.path.abspath(path)}")
     return path
@@ -157,14 +166,10 @@ def _fmt_pm(x, e):
 
 def _pm(stat: dict, digits: int = 3) -> str:
     """'mean ± SE' of a study ``over_seeds`` entry."""
-    from .study import _pm as pm
-
-    return pm(stat, digits)
+    return study._pm(stat, digits)
 
 
 def _comparison_table(entry: dict, seeds: list) -> dict:
-    from .study import BASE_SEED
-
     return {"columns": ["quantity", f"edmd: mean ± SE over {len(seeds)} seeds",
                         "the study", "what it says"],
             "rows": entry["comparison"],
@@ -173,8 +178,6 @@ def _comparison_table(entry: dict, seeds: list) -> dict:
 
 
 def _figure1_section(title: str, f1: dict, path: str, gas: bool):
-    from .report import Section
-
     o = f1["over_seeds"]
     k = len(f1["seeds"])
     raw = f1["after_500_collisions"]
@@ -226,8 +229,6 @@ def _figure1_section(title: str, f1: dict, path: str, gas: bool):
 
 def _weighted_mean_text(values, errors) -> str:
     """', weighted mean m ± e (χ²/ν = …)' of independent measurements, or '' if < 2."""
-    import math
-
     pts = [(v, e) for v, e in zip(values, errors)
            if v == v and e == e and e > 0]       # finite, with an error
     if len(pts) < 2:
@@ -264,9 +265,6 @@ def _slope_text(sc: dict) -> str:
 
 
 def _sections(out: str, s: dict):
-    from .report import Section
-    from .study import BASE_SEED
-
     st = s["study"]
     sd = os.path.join(out, "study")
     f4 = st["figure4"]

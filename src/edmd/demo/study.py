@@ -39,18 +39,31 @@ import json
 import math
 import os
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 import edmd
 from edmd.analysis import theory
+from edmd.analysis.fluctuations import (
+    count_in_subboxes,
+    extrapolate_compressibility,
+    subbox_fluctuations,
+)
 from edmd.analysis.result import mean_over_seeds
-from edmd.analysis.fluctuations import (count_in_subboxes, extrapolate_compressibility,
-                                        subbox_fluctuations)
-from edmd.analysis.thermalization import (chi2_thermalization_time, relaxation_criteria,
-                                          run_relaxation, thermalization_time)
-from edmd.analysis.velocities import (cumulated_histograms, fit_maxwell_boltzmann,
-                                      single_particle_histogram)
+from edmd.analysis.thermalization import (
+    chi2_thermalization_time,
+    relaxation_criteria,
+    run_relaxation,
+    thermalization_time,
+)
+from edmd.analysis.velocities import (
+    cumulated_histograms,
+    fit_maxwell_boltzmann,
+    single_particle_histogram,
+)
+from edmd.errors import SimulationError
+from edmd.io.files import atomic_file
+
+from .figures import subplots
 
 T0 = 0.25          # initial temperature: an input (our choice, near the study's fits)
 SIGMA = 1.0        # disk diameter (the study gives none)
@@ -114,7 +127,13 @@ def _figure1_run(seed: int, side: float) -> dict:
     # record every 1/3 collision per particle up to 30 (the 500-collision instant is c = 2/3)
     v, t, c, _ = run_relaxation(st, sample_every=1 / 3, duration=30.0)   # every 250 coll.
     i500 = int(np.argmin(np.abs(c - 2 * 500 / n)))
-    assert abs(c[i500] * n / 2 - 500) < 1e-9
+    if not abs(c[i500] * n / 2 - 500) < 1e-9:
+        # the sample grid (every 250 collisions) must hold the study's 500-collision instant
+        raise SimulationError(
+            f"Figure 1 needs a sample at exactly 500 collisions, but the nearest one is at "
+            f"{c[i500] * n / 2:.6g}: the samples every 1/3 collision per particle of {n} disks "
+            f"no longer fall on whole collision counts. This is a bug in edmd; please report "
+            f"it with the seed ({seed}) and the box side ({side:g}).")
     crit = relaxation_criteria(v, t, c)
     th = thermalization_time(crit)
     th_chi2 = chi2_thermalization_time(crit)
@@ -159,7 +178,7 @@ def figure1(out, summary, side: float = 50.0, name: str = "figure1_mb_1500_disks
     over = _stats(nums, nums[0].keys())
     t_dev = max(x["max_abs_T_minus_input"] for x in nums)
     k = len(seeds)
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.8), constrained_layout=True)
+    fig, axes = subplots(2, 2, figsize=(10, 7.8))
     raw.plot(axes[0, 0], logy=True)
     axes[0, 0].set_title(f"after 500 collisions (c = {c[i500]:.2f}), seed 1 of {k}:\n"
                          f"χ²/ν = {raw.reduced_chi2:.1f}, a2 = {crit.a2[i500]:+.3f}; over {k} "
@@ -188,7 +207,6 @@ def figure1(out, summary, side: float = 50.0, name: str = "figure1_mb_1500_disks
                  f"|T − T0| = {t_dev:.0e}); ± = sampling error T√(2/(dN)). The shape decides: "
                  "χ², KS, a2.", fontsize=9)
     fig.savefig(os.path.join(out, name), dpi=110)
-    plt.close(fig)
     se_study = float(theory.temperature_standard_error(0.246, n, 2))
     comparison = [
         ["T after 500 collisions", _pm(over["T_500"], 4), "0.246 ± 0.007",
@@ -270,7 +288,7 @@ def figures2to4(out, summary, seeds=None):
     over = _stats(nums, nums[0].keys())
     # Figure 2: particle 0 at the 100 instants
     sp = single_particle_histogram(snaps[:, 0, :])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, axes = subplots(1, 2, figsize=(10, 4))
     sp.plot(axes[0])
     axes[0].set_title("|v|² of one particle at 100 instants (every 100 collisions), seed 1",
                       fontsize=8)
@@ -282,12 +300,11 @@ def figures2to4(out, summary, seeds=None):
                  f"T = {_pm(over['single_particle_T'])} (one run claims ± "
                  f"{sp.temperature_err:.3f})", fontsize=9)
     fig.savefig(os.path.join(out, "figure2_single_particle.png"), dpi=120)
-    plt.close(fig)
     # Figures 3–4: all particles, snapshots every 500 collisions
     every500 = snaps[4::5]                     # collisions 500, 1000, ..., 10000
     ch = cumulated_histograms(every500, checkpoints, bins=12)
     # 2 × 2, readable at page width (the study's five panels in a row were not)
-    fig, axes = plt.subplots(2, 2, figsize=(9, 7), constrained_layout=True, sharex=True)
+    fig, axes = subplots(2, 2, figsize=(9, 7), sharex=True)
     for ax, q, f in zip(axes.ravel(), checkpoints, ch.fits):
         f.plot(ax, color="C0", logy=True)
         ax.set_title(f"after {500 * q} collisions ({q} snapshots, {f.n_samples} velocities):\n"
@@ -297,9 +314,8 @@ def figures2to4(out, summary, seeds=None):
                  "collisions (≈ 15.6 per particle),\nseed 1 of " f"{k}; dotted: the MB law "
                  "averaged over each bin (what a bar should match)", fontsize=9)
     fig.savefig(os.path.join(out, "figure3_cumulated.png"), dpi=110)
-    plt.close(fig)
     fig4 = fit_maxwell_boltzmann(every500[:7], bins=12)        # after 3500 collisions
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, axes = subplots(1, 2, figsize=(10, 4))
     fig4.plot(axes[0])
     fig4.plot(axes[1], logy=True)
     fig.suptitle(f"Figure 4: cumulated after 3500 collisions (7 snapshots, {fig4.n_samples} "
@@ -307,7 +323,6 @@ def figures2to4(out, summary, seeds=None):
                  f"(input; study: 0.247 ± 0.082); χ²/ν over {k} seeds "
                  f"{_pm(over['figure4_reduced_chi2'])}", fontsize=9)
     fig.savefig(os.path.join(out, "figure4_cumulated_3500.png"), dpi=120)
-    plt.close(fig)
     sp_sd = over["single_particle_T"]["std"]
     comparison = [
         ["Figure 2: one particle's T over 100 instants", _pm(over["single_particle_T"]),
@@ -398,7 +413,7 @@ def figure5(out, summary, max_fraction: float = MAX_FRACTION, seeds=None):
     jk_over = mean_over_seeds([x["ex"].intercept_err for x in runs]).to_dict()
     ideal = np.sqrt((1 - r.fraction) / r.expected_count)
     fluid = np.sqrt(s0 * (1 - r.fraction) / r.expected_count)
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6), constrained_layout=True)
+    fig, axes = subplots(1, 3, figsize=(14, 4.6))
     for ax, a in ((axes[0], study_all), (axes[1], rel_all)):
         for row in a:
             ax.plot(sides, row, "-", color="0.8", lw=0.6)
@@ -448,7 +463,6 @@ def figure5(out, summary, max_fraction: float = MAX_FRACTION, seeds=None):
                  f"{max_fraction:g}) in a 20×20 box with 60 disks (σ = 1, η = {eta:.3f}), "
                  f"1100 instants one mean free time ({t_e:.2f}) apart, {k} seeds", fontsize=9)
     fig.savefig(os.path.join(out, "figure5_subbox_fluctuations.png"), dpi=110)
-    plt.close(fig)
     dev = s0_over["mean"] / s0 - 1.0
     dev_err = s0_over["standard_error"] / s0
     decreasing = bool(np.all(np.diff(rel_m) < 0))
@@ -498,7 +512,7 @@ def study_figures(out: str, seeds=None) -> dict:
             key="figure1_gas", seeds=seeds)
     figures2to4(out, summary, seeds=seeds)
     figure5(out, summary, seeds=seeds)
-    with open(os.path.join(out, "summary.json"), "w") as fh:
+    # atomic: an interrupted demo leaves the previous summary, never half of one
+    with atomic_file(os.path.join(out, "summary.json")) as fh:
         json.dump(summary, fh, indent=1, default=float)
-    plt.close("all")
     return summary

@@ -23,7 +23,6 @@ import math
 import os
 import time
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 import edmd
@@ -31,6 +30,7 @@ from edmd.analysis import cooling as C
 from edmd.analysis import structure as S
 from edmd.analysis import theory as th
 
+from .figures import subplots
 
 
 def _fmt(x) -> str:
@@ -69,8 +69,8 @@ def haff_figures(out, seed, log=print, n: int = HAFF_N, eta: float = HAFF_ETA):
     res_th = C.haff_residuals(run.time, run.T, fit.T0, fit.t0_theory)
     after = run.c >= 5.0
     noise = math.sqrt(2.0 / (dim * st.n))
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(5.8, 6.4), constrained_layout=True,
-                                  gridspec_kw={"height_ratios": [3, 2]})
+    fig, (ax, axr) = subplots(2, 1, figsize=(5.8, 6.4),
+                              gridspec_kw={"height_ratios": [3, 2]})
     tt = np.linspace(0, run.time[-1], 400)
     ax.loglog(1 + run.time / fit.t0, run.T, "o", ms=2.5, label="edmd")
     ax.loglog(1 + tt / fit.t0, fit.predict(tt), "k-", lw=1,
@@ -95,7 +95,6 @@ def haff_figures(out, seed, log=print, n: int = HAFF_N, eta: float = HAFF_ETA):
     axr.set_ylabel("T / T_Haff")
     axr.legend(fontsize=7, loc="lower left")
     fig.savefig(os.path.join(out, "haff.png"), dpi=130)
-    plt.close(fig)
     # the scatter is far below √(2/(dN)): T of a closed system is not sampled from a heat
     # bath, only the dissipated energy fluctuates (kept in the summary to say so)
     resid = {"fit_mean": float(res_fit[after].mean()),
@@ -109,7 +108,7 @@ def haff_figures(out, seed, log=print, n: int = HAFF_N, eta: float = HAFF_ETA):
     rate = C.cooling_rate_per_collision(run.c, run.T, c_min=5, eps=eps, dim=dim)
     log(f"  -dlnT/dc = {rate.rate:.5f} ± {rate.rate_err:.5f}; (1-eps^2)/d = {rate.theory:.5f}, "
           f"DSMC {rate.dsmc}")
-    fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(5.5, 4))
     ax.semilogy(run.c, run.T, "o", ms=2.5, label="edmd")
     ax.semilogy(run.c, np.exp(-rate.theory * run.c), "k--", lw=1, label="exp[−(1−ε²)c/d]")
     ax.semilogy(run.c, np.exp(-rate.dsmc * run.c), "C3:", lw=1.2,
@@ -119,7 +118,6 @@ def haff_figures(out, seed, log=print, n: int = HAFF_N, eta: float = HAFF_ETA):
     ax.set_title(f"−d ln T/dc = {rate.rate:.4f} ± {rate.rate_err:.4f}")
     ax.legend(fontsize=8)
     fig.savefig(os.path.join(out, "t_vs_c.png"), dpi=130)
-    plt.close(fig)
     return {"n": st.n, "eps": eps, "packing_fraction": st.packing_fraction, "T0": fit.T0,
             "L": L, "L_over_Lc": L / L_c, "residuals": resid,
             "t0": fit.t0, "t0_err": fit.t0_err, "t0_theory": fit.t0_theory,
@@ -140,7 +138,7 @@ def a2_figure(out, seed, log=print, c_total=210):
     log(f"a2 run: N = {n}, L = {L:.0f} (L_c/2 ≈ "
           f"{0.5 * th.critical_length_dilute(eta, eps, dim):.0f}), {time.time() - t:.1f} s: "
           f"a2 = {res.a2:.4f} ± {res.a2_err:.4f} (DSMC {target}, finite-N offset {res.offset:.4f})")
-    fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(5.5, 4))
     a2 = run.a2 - run.a2_offset
     ax.plot(run.c, a2, ".", ms=3, color="0.6", label="a2 per snapshot (SE 1/√N = 0.032)")
     # means over blocks of 20 collisions per particle
@@ -163,7 +161,6 @@ def a2_figure(out, seed, log=print, c_total=210):
     ax.set_title(f"Sonine a2 in the HCS, 2D, ε = {eps}: {res.a2:.4f} ± {res.a2_err:.4f}")
     ax.legend(fontsize=7, loc="lower right")
     fig.savefig(os.path.join(out, "a2.png"), dpi=130)
-    plt.close(fig)
     return {"n": n, "eps": eps, "a2": res.a2, "a2_err": res.a2_err, "dsmc": target,
             "van_noije_ernst": th.sonine_a2_van_noije_ernst(eps, dim)}
 
@@ -195,7 +192,7 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
     # snapshot coloured by local density
     k = len(run.time) - 1
     field = S.local_density(run.positions[k], run.box, cell)
-    fig, ax = plt.subplots(figsize=(6.4, 5.6), constrained_layout=True)
+    fig, ax = subplots(figsize=(6.4, 5.6))
     rel = field.particle_density / field.mean_density
     sc = ax.scatter(run.positions[k, :, 0], run.positions[k, :, 1], c=rel, s=max(0.05, 1.2 * (200.0 / L) ** 2),
                     cmap="inferno", vmin=0, vmax=max(3.0, np.percentile(rel, 99)))
@@ -210,9 +207,8 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
                  f"(L_c = {th.critical_length_2d(eta, eps):.0f}σ, VALIDATION table)",
                  fontsize=10)
     fig.savefig(os.path.join(out, "clustering_snapshot.png"), dpi=150)
-    plt.close(fig)
     # T / T_Haff and the structure indicators against c
-    fig, axes = plt.subplots(2, 1, figsize=(5.5, 6), sharex=True, constrained_layout=True)
+    fig, axes = subplots(2, 1, figsize=(5.5, 6), sharex=True)
     axes[0].plot(run.c, 1 + dep.deviation, "-", label="T / T_Haff (theory t0)")
     axes[0].axhline(1, color="k", lw=0.5)
     if dep.c_departure is not None:
@@ -235,7 +231,6 @@ def clustering_figures(out, seed, c_total=100.0, L=200.0, log=print, samples=100
     axes[0].set_title(f"2D, η = {eta}, ε = {eps}, N = {n}, L = {L:.0f}σ = "
                       f"{L / th.critical_length_2d(eta, eps):.1f} L_c", fontsize=9)
     fig.savefig(os.path.join(out, "clustering_haff.png"), dpi=130)
-    plt.close(fig)
     return {"n": n, "L": L, "L_over_Lc": L / th.critical_length_2d(eta, eps), "eps": eps,
             "packing_fraction": eta, "t0_theory": t0_th, "c_departure": dep.c_departure,
             "t_departure": dep.t_departure, "T_final": float(run.T[-1])}
