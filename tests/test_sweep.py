@@ -23,7 +23,7 @@ from click.testing import CliRunner  # noqa: E402
 
 from edmd.sweep import (DONE_FILE, STATEPOINT_FILE, job_id, load_sweep, run_sweep,  # noqa: E402
                         sweep_report)
-from edmd.sweep_cli import sweep_cmd, sweep_report_cmd  # noqa: E402
+from edmd.sweep.cli import sweep_cmd, sweep_report_cmd  # noqa: E402
 
 SMALL = {
     "base": {"system": {"n": 200, "velocity_distribution": "equal_speed"},

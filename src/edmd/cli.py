@@ -494,7 +494,7 @@ def view_cmd(source, port, host, overrides, color, collisions_per_frame, max_fps
         click.echo(f"edmd view: stopped at {result.collisions} collisions, t = {result.time:.6g}")
 
 
-from .sweep_cli import sweep_cmd, sweep_report_cmd  # noqa: E402  (commands defined there)
+from .sweep.cli import sweep_cmd, sweep_report_cmd  # noqa: E402  (commands defined there)
 
 cli.add_command(sweep_cmd)
 cli.add_command(sweep_report_cmd)

@@ -1,6 +1,6 @@
-"""``edmd sweep`` and ``edmd sweep-report``: thin click layers over :func:`edmd.sweep.run_sweep`
-and :func:`edmd.sweep.sweep_report`. Register them with ``cli.add_command(sweep_cmd)`` and
-``cli.add_command(sweep_report_cmd)``.
+"""``edmd sweep`` and ``edmd sweep-report``: thin click layers over
+:func:`edmd.sweep.run_sweep` and :func:`edmd.sweep.sweep_report`. Register them with
+``cli.add_command(sweep_cmd)`` and ``cli.add_command(sweep_report_cmd)``.
 
 Exit codes: 0 every run finished; 1 some runs failed (the others finished and are in the
 tables); 2 a bad sweep file or directory; 130 / 143 stopped by Ctrl-C / SIGTERM (the running
@@ -13,7 +13,10 @@ import os
 
 import click
 
-from .errors import EdmdError, SweepError
+# the package itself, not its functions: the commands look run_sweep and sweep_report up when
+# they run, so that a caller (or a test) that replaces edmd.sweep.sweep_report reaches them
+from .. import sweep as _api
+from ..errors import EdmdError, SweepError
 
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
 
@@ -82,19 +85,17 @@ def sweep_cmd(sweep_file, out, workers, scheduler, retries, report, quiet):
     the seeds of every parameter point. Workers use NUMBA_NUM_THREADS=1 and the Numba cache
     compiled once beforehand. Safe to interrupt and re-run: Ctrl-C or SIGTERM stops the
     running runs after their current chunk, with their checkpoints written."""
-    from .sweep import run_sweep, sweep_report
-
     out = out or _default_out(sweep_file)
     try:
-        res = run_sweep(sweep_file, out, workers=workers, scheduler=scheduler, retries=retries,
-                        progress=not quiet)
+        res = _api.run_sweep(sweep_file, out, workers=workers, scheduler=scheduler,
+                             retries=retries, progress=not quiet)
     except SweepError as e:
         raise _ShownError(e) from None
     if res.interrupted:
         # the sweep has said where it stopped and how to continue; no report of half a sweep
         return EXIT_SIGNAL.get(res.interrupted, 1)
     if report:
-        rep = sweep_report(out)
+        rep = _api.sweep_report(out)
         click.echo(f"report: {rep['report']}")
     click.echo(f"{res.n_finished}/{res.n_runs} runs finished, {res.n_failed} failed: "
                f"{res.files['results_parquet']}")
@@ -111,10 +112,8 @@ def sweep_report_cmd(directory):
     varies: the thermalization time (collisions per particle and time) against packing
     fraction, Haff's t0 against ε, with error bars (standard errors over seeds); write
     DIRECTORY/report.html (self-contained)."""
-    from .sweep import sweep_report
-
     try:
-        rep = sweep_report(directory)
+        rep = _api.sweep_report(directory)
     except SweepError as e:
         raise _ShownError(e) from None
     for f in rep["figures"]:
