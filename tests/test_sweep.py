@@ -9,6 +9,8 @@ reported as failed with its message while the other runs finish; the workspace i
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -73,6 +75,18 @@ def _results(rows):
     skip = {"wall_seconds", "attempts"}
     return {r["id"]: {k: v for k, v in r.items() if k not in skip and not k.endswith("seconds")}
             for r in rows}
+
+
+def test_the_edmd_command_loads_the_sweep_package_only_when_used():
+    # the package's front door imports its modules on first use: registering `edmd sweep`
+    # must not import Dask, the runner or the analysis into every `edmd` command
+    code = ("import sys, edmd.cli; heavy = ('distributed', 'edmd.runner', 'edmd.sweep.job'); "
+            "print([m for m in heavy if m in sys.modules]); "
+            "from edmd.sweep import run_job, run_sweep, sweep_report; import edmd.sweep as s; "
+            "print(run_job is s.job.run_job, sweep_report is s.report.sweep_report)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.split("\n")[:2] == ["[]", "True True"]
 
 
 def test_seeds_and_float_normalisation():
