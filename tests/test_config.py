@@ -375,3 +375,53 @@ def test_a_run_longer_than_the_collision_counter_is_refused(c):
     (p,) = problem(f"[system]\nn = 1000\n[run]\ncollisions_per_particle = {c}\n").problems
     assert p.key == "run.collisions_per_particle" and p.line == 4
     assert "pair collisions a run can count" in p.message
+
+
+# ------------------------------------------------------------------ rough particles (issue 17)
+@pytest.mark.parametrize("text, model", [
+    ('roughness = { kind = "constant", beta = 0.5, inertia = 0.4 }',
+     "ConstantRoughness(beta=0.5, inertia=0.4)"),
+    ('roughness = { kind = "walton", friction = 0.3, beta = 0.6 }',
+     "Walton(friction=0.3, beta=0.6, inertia=None)"),
+    ('roughness = "smooth"', "Smooth()"),
+    ('roughness = { kind = "smooth" }', "Smooth()"),
+    ("", "Smooth()"),
+])
+def test_roughness_tables_build_their_models(text, model):
+    cfg = parse_config(f"[model]\n{text}\n")
+    assert repr(cfg.model.roughness_model()) == model
+    # the resolved form gives the same config back
+    assert config_from_resolved(resolve(cfg)) == cfg
+
+
+@pytest.mark.parametrize("text, message", [
+    ('{ kind = "constant", beta = 1.5 }', "model.roughness.beta: tangential restitution beta "
+                                          "must lie in [-1, 1]"),
+    ('{ kind = "constant", beta = 0.5, inertia = 0 }', "model.roughness.inertia: inertia"),
+    ('{ kind = "walton", friction = -1 }', "model.roughness.friction: friction coefficient"),
+    ('{ kind = "constnt", beta = 0.5 }', 'did you mean "constant"'),
+    ('{ kind = "constant", beat = 0.5 }', "did you mean 'beta'"),
+    ('"smoth"', "did you mean 'smooth'"),
+    ("0.5", 'model.roughness: expected "smooth" or a table'),
+    ("{ beta = 0.5 }", 'a table here needs kind = "smooth" or "constant" or "walton"'),
+])
+def test_bad_roughness_tables_say_what_is_wrong(text, message):
+    with pytest.raises(ConfigError, match="line 2") as err:
+        parse_config(f"[model]\nroughness = {text}\n")
+    assert message in str(err.value)
+
+
+def test_spin_temperature_needs_a_rough_model():
+    with pytest.raises(ConfigError, match="system.spin_temperature: .* the model is smooth"):
+        parse_config("[system]\nspin_temperature = 1.0\n")
+    cfg = parse_config('[system]\nspin_temperature = 2\n'
+                       '[model]\nroughness = { kind = "constant", beta = 0.5 }\n')
+    assert cfg.system.spin_temperature == 2.0
+
+
+def test_example_config_shows_roughness_commented_out():
+    text = example_config()
+    assert '# roughness = { kind = "constant", beta = 0.5 }' in text
+    assert '#   or: roughness = { kind = "walton", friction = 0.3, beta = 0.6 }' in text
+    assert "# spin_temperature = 1.0" in text
+    assert parse_config(text) == Config()

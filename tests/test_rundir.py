@@ -7,6 +7,7 @@ import multiprocessing as mp
 import os
 import time
 
+import numpy as np
 import pytest
 
 from edmd import runner
@@ -226,3 +227,46 @@ def test_resume_refuses_run_files_shorter_than_the_checkpoint(tmp_path, how):
     after = {f: open(os.path.join(d, f), "rb").read() for f in os.listdir(d)
              if os.path.isfile(os.path.join(d, f))}
     assert after == before, "a refused resume changed the directory"
+
+
+# ------------------------------------------------------------- rough particles (issue 17)
+ROUGH_CFG = {"system": {"n": 200, "packing_fraction": 0.1, "seed": 3, "spin_temperature": 0.5},
+             "model": {"restitution": 0.9,
+                       "roughness": {"kind": "constant", "beta": 0.5, "inertia": 0.4}},
+             "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
+
+
+def test_a_rough_run_directory_builds_and_records_its_roughness(tmp_path):
+    import edmd
+
+    out = str(tmp_path / "rough")
+    runner.run_directory({**ROUGH_CFG, "run": {"collisions_per_particle": 2}}, out, quiet=True)
+    with open(os.path.join(out, "config.resolved.json")) as f:
+        derived = json.load(f)["derived"]
+    assert derived["roughness_model"] == {"kind": "constant", "beta": 0.5, "inertia": 0.4}
+    sim = edmd.Simulation.load(os.path.join(out, "checkpoint.npz"))
+    assert sim.roughness == edmd.ConstantRoughness(0.5, inertia=0.4)
+    # the start had T_rot = spin_temperature exactly; collisions have changed it since
+    assert sim.rotational_temperature > 0
+
+
+def test_a_smooth_run_records_the_smooth_model(tmp_path):
+    out = str(tmp_path / "smooth")
+    runner.run_directory({"system": {"n": 50}, "run": {"collisions_per_particle": 1}}, out,
+                         quiet=True)
+    with open(os.path.join(out, "config.resolved.json")) as f:
+        assert json.load(f)["derived"]["roughness_model"] == {"kind": "smooth"}
+
+
+def test_a_rough_run_directory_resumes_exactly(tmp_path):
+    from conftest import assert_resume_matches
+
+    import edmd
+
+    assert_resume_matches(ROUGH_CFG, tmp_path, 10, 4)
+    whole, part = (edmd.Simulation.load(str(tmp_path / d / "checkpoint.npz"))
+                   for d in ("whole", "part"))
+    assert part.roughness == whole.roughness
+    assert part.collisions == whole.collisions
+    assert np.array_equal(part.angular_velocities, whole.angular_velocities)
+    assert np.array_equal(part.velocities, whole.velocities)

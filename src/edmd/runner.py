@@ -133,6 +133,17 @@ def _draw_diameters(sc: _cfg.SystemConfig) -> np.ndarray | float:
     return out
 
 
+def _spin_options(config: Config) -> dict:
+    """The spin keywords of State.random: none for a start without spins (the seed's
+    positions and velocities are the same either way), else the rotational temperature and
+    the inertia factor q of the run's roughness model, so that T_rot is the one asked for."""
+    t = config.system.spin_temperature
+    if t is None:
+        return {}
+    q = config.model.roughness_model().shape_factor(config.system.dim)
+    return {"spin_temperature": t, "inertia": q}
+
+
 def build_state(config: Config, text: str | None = None, source: str | None = None):
     """The initial :class:`~edmd.State` a config describes (the same config and seed give the
     same state, bit for bit). Raises :class:`ConfigError` if the [system] table asks for an
@@ -151,7 +162,7 @@ def build_state(config: Config, text: str | None = None, source: str | None = No
             sc.n, sc.dim, packing_fraction=sc.packing_fraction, box=sc.box,
             temperature=sc.temperature, diameters=diam, masses=masses, seed=sc.seed,
             velocity_distribution=sc.velocity_distribution, method=sc.placement,
-            walls=config.boundary.boundaries().axes(sc.dim))
+            walls=config.boundary.boundaries().axes(sc.dim), **_spin_options(config))
     except InvalidStateError as exc:
         key = ("system", "box" if sc.box is not None else "packing_fraction")
         line = _cfg.find_key_line(text, key) if text else None
@@ -857,6 +868,7 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
             "box": state.box.tolist(), "packing_fraction": state.packing_fraction,
             "number_density": state.number_density, "temperature": state.temperature,
             "restitution_model": cfg.model.restitution_model().to_dict(),
+            "roughness_model": cfg.model.roughness_model().to_dict(),
             "boundaries": cfg.boundary.boundaries().to_dict(),
             "driving": (None if cfg.model.driving is None
                         else cfg.model.driving_model().to_dict()),
@@ -876,7 +888,8 @@ def run_directory(config, out_dir, *, overrides=None, quiet: bool = False,
         sim = Simulation(state, restitution=cfg.model.restitution_model(), rescale_every=rescale,
                          boundaries=cfg.boundary.boundaries(),
                          gravity=cfg.boundary.gravity or None,
-                         driving=cfg.model.driving_model(), seed=cfg.boundary.seed)
+                         driving=cfg.model.driving_model(), seed=cfg.boundary.seed,
+                         roughness=cfg.model.roughness_model())
         rec = _Recorders(out_dir, cfg, n)
         if rec.snapshots is None:
             rec.write_frame(sim)  # the first frame; the last is written at the end

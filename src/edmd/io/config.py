@@ -43,6 +43,8 @@ from ..errors import (MAX_REPORTED_PROBLEMS, ConfigError, ConfigProblem, EdmdErr
 from ..errors import shorten as _shorten
 from ..restitution import TC, Constant, Viscoelastic
 from ..restitution import from_dict as restitution_from_dict
+from ..roughness import ConstantRoughness, Walton
+from ..roughness import from_dict as roughness_from_dict
 from ..state import MAX_PACKING, per_particle_to_collisions
 
 __all__ = [
@@ -180,6 +182,12 @@ class SystemConfig(BaseModel):
         "maxwell",
         description=('initial velocities: "maxwell" (Gaussian components), "uniform" (uniform '
                      'components) or "equal_speed" (equal speeds, random directions)'))
+    spin_temperature: float | None = Field(
+        None, gt=0,
+        description=("initial rotational temperature T_rot = Σ I ω² / (f N) of rough particles "
+                     "(f = 1 in 2D, 3 in 3D; Gaussian spins, I from model.roughness); needs "
+                     "model.roughness; none: the particles start without spin"),
+        json_schema_extra={"example_value": 1.0})
     placement: Literal["auto", "rsa", "lattice"] = Field(
         "auto",
         description=('initial positions: "rsa" (random sequential addition), "lattice" '
@@ -323,6 +331,72 @@ Driving = Annotated[
 ]
 
 
+# The roughness tables, like the restitution tables, are checked by building their
+# edmd.roughness model with each value. Their union tags carry a "rough_" prefix: "[constant]"
+# already names the constant restitution table.
+class SmoothRoughnessTable(BaseModel):
+    """Smooth particles: no spins (the default)."""
+
+    model_config = _STRICT
+    kind: Literal["smooth"]
+
+    def to_model(self):
+        """The :class:`edmd.roughness.Smooth` of this table."""
+        return roughness_from_dict(self.model_dump())
+
+
+class ConstantRoughnessTable(BaseModel):
+    """A constant coefficient of tangential restitution (edmd.ConstantRoughness)."""
+
+    model_config = _STRICT
+    kind: Literal["constant"]
+    beta: Annotated[float, _checked_by(ConstantRoughness, "beta")] = Field(
+        description="tangential restitution β in [-1, 1] (-1 smooth, 0 the contact's tangential "
+                    "motion stops, +1 perfectly rough)")
+    inertia: Annotated[float, _checked_by(ConstantRoughness, "inertia")] | None = Field(
+        None, description="q of the moment of inertia I = q m (σ/2)² (default 1/2 in 2D, a "
+                          "uniform disk; 2/5 in 3D, a uniform sphere)")
+
+    def to_model(self):
+        """The :class:`edmd.roughness.ConstantRoughness` of this table."""
+        return roughness_from_dict(self.model_dump())
+
+
+class WaltonTable(BaseModel):
+    """Coulomb friction after Walton & Braun (edmd.Walton): sliding contacts for grazing
+    impacts, tangential restitution beta for sticking ones."""
+
+    model_config = _STRICT
+    kind: Literal["walton"]
+    friction: Annotated[float, _checked_by(Walton, "friction")] = Field(
+        description="friction coefficient μ >= 0 (0 = smooth)")
+    beta: Annotated[float, _checked_by(ConstantRoughness, "beta")] = Field(
+        1.0, description="tangential restitution β0 in [-1, 1] of sticking contacts")
+    inertia: Annotated[float, _checked_by(ConstantRoughness, "inertia")] | None = Field(
+        None, description="q of I = q m (σ/2)² (default 1/2 in 2D, 2/5 in 3D)")
+
+    def to_model(self):
+        """The :class:`edmd.roughness.Walton` of this table."""
+        return roughness_from_dict(self.model_dump())
+
+
+def _roughness_tag(v):
+    """The union tag of a [model] roughness value: the string "smooth" or a table by kind."""
+    tag = _tag_by("kind")(v)
+    return tag if tag in ("[string]", "[scalar]") else "[rough_" + tag[1:]
+
+
+Roughness = Annotated[
+    Union[
+        Annotated[Literal["smooth"], Tag("[string]")],
+        Annotated[SmoothRoughnessTable, Tag("[rough_smooth]")],
+        Annotated[ConstantRoughnessTable, Tag("[rough_constant]")],
+        Annotated[WaltonTable, Tag("[rough_walton]")],
+    ],
+    Discriminator(_roughness_tag),
+]
+
+
 class ModelConfig(BaseModel):
     """[model]: what a collision does, and what drives the gas."""
 
@@ -345,6 +419,25 @@ class ModelConfig(BaseModel):
                      "bath); none by default"),
         json_schema_extra={"example_value": {"kind": "white_noise", "strength": 0.5,
                                              "rate": 20.0}})
+
+    roughness: Roughness | None = Field(
+        None,
+        description=('what a collision does to the tangential motion of the contact (rough, '
+                     'spinning grains): "smooth" (the default: no spins), '
+                     '{ kind = "constant", beta, inertia } (tangential restitution β in [-1, 1]; '
+                     'inertia q of I = q m (σ/2)², default 1/2 in 2D, 2/5 in 3D) or '
+                     '{ kind = "walton", friction, beta, inertia } (Coulomb friction μ)'),
+        json_schema_extra={"example_value": {"kind": "constant", "beta": 0.5},
+                           "more_examples": [{"kind": "walton", "friction": 0.3,
+                                              "beta": 0.6}]})
+
+    def roughness_model(self):
+        """The :mod:`edmd.roughness` model this table describes (:class:`edmd.Smooth` when
+        none is given)."""
+        r = self.roughness
+        if r is None or r == "smooth":
+            return roughness_from_dict(None)
+        return r.to_model()
 
     def driving_model(self):
         """The :mod:`edmd.driving` model this table describes (None: no driving)."""
@@ -600,6 +693,11 @@ class Config(BaseModel):
         if self.system.dim == 2 and self.boundary.z != "periodic":
             raise _conflict("boundary.z", "a 2D system has no z axis: put the walls on x or y "
                                           "(or set system.dim = 3)")
+        if self.system.spin_temperature is not None and not self.model.roughness_model().rough:
+            raise _conflict("system.spin_temperature",
+                            "spin_temperature gives rough particles their spins, but the model "
+                            "is smooth: set model.roughness (e.g. { kind = \"constant\", "
+                            "beta = 0.5 }) or remove spin_temperature")
         self._check_wall_reach()
         c = self.run.collisions_per_particle
         # a bound on the size (c N / 2 may overflow to inf), not the conversion itself
@@ -632,12 +730,15 @@ _TAGGED = {
     "[wall]": PlainWall, "[thermal]": ThermalWallTable, "[sawtooth]": SawtoothWallTable,
     "[sinusoidal]": SinusoidalWallTable,
     "[pair]": WallPair, "[white_noise]": WhiteNoiseTable, "[andersen]": AndersenTable,
+    "[rough_smooth]": SmoothRoughnessTable, "[rough_constant]": ConstantRoughnessTable,
+    "[rough_walton]": WaltonTable,
 }
 _UNION_TAGS = {
     ("system", "diameters"): ("distribution", ["uniform", "bidisperse"]),
     ("system", "masses"): ("distribution", []),
     ("model", "restitution"): ("model", ["constant", "tc", "viscoelastic"]),
     ("model", "driving"): ("kind", ["white_noise", "andersen"]),
+    ("model", "roughness"): ("kind", ["smooth", "constant", "walton"]),
     **{("boundary", a): ("kind", ["wall", "thermal", "sawtooth", "sinusoidal"]) for a in "xyz"},
     **{("boundary", a, end): ("kind", ["wall", "thermal", "sawtooth", "sinusoidal"])
        for a in "xyz" for end in ("lower", "upper")},
@@ -752,6 +853,10 @@ def _message(err: dict, path: tuple, suggest: bool = True) -> tuple[tuple, str]:
             return key + (field,), msg
         if tuple(path) == ("system", "masses") and isinstance(inp, str):
             return key, f'expected a positive number or "volume", got {_show(inp)}'
+        if tuple(path) == ("model", "roughness"):
+            return key, ('expected "smooth" or a table { kind = "constant", beta } or '
+                         f'{{ kind = "walton", friction, beta }}, got {_show(inp)} '
+                         f'({_toml_type(inp)})')
         if tuple(path[:1]) == ("boundary",):
             return key, ('expected "wall" or a wall table { kind = "wall", "thermal", '
                          f'"sawtooth" or "sinusoidal", ... }}, got {_show(inp)} '
@@ -1174,6 +1279,8 @@ def example_config() -> str:
                            "   # remove this line when you set the alternative below")
             elif f.default is None:
                 out.append(f"# {key} = {_toml_value(extra.get('example_value'))}")
+                for more in extra.get("more_examples", []):
+                    out.append(f"#   or: {key} = {_toml_value(more)}")
             else:
                 out.append(f"{key} = {_toml_value(defaults[table][key])}")
                 if "example_value" in extra:
