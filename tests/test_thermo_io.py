@@ -66,3 +66,46 @@ def test_files_without_rows(tmp_path):
     assert thermo.read_columns(empty) == {}
     with pytest.raises(InvalidParameterError, match="empty"):
         thermo.read(empty)
+
+
+def test_the_header_of_rough_particles_only_adds_columns_at_the_end():
+    smooth = thermo.columns(1, 2, walled_axes=(1,), gravity=True)
+    rough = thermo.columns(1, 2, walled_axes=(1,), gravity=True, rough=True)
+    assert rough == smooth + ["T_translational", "T_rotational", "T_ratio", "a2_rotational"]
+    assert ",".join(thermo.columns(1, 2, rough=True)) == (
+        PLAIN_2D + ",T_translational,T_rotational,T_ratio,a2_rotational")
+    assert ",".join(thermo.columns(1, 2, rough=False)) == PLAIN_2D
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_rough_thermo_log_records_both_temperatures(dim):
+    import edmd
+    from edmd.analysis.rotation import two_temperatures
+    from edmd.observe import Every, ThermoLog
+
+    state = edmd.State.random(150, dim, packing_fraction=0.1, seed=4, spin_temperature=0.7,
+                              inertia=0.4)
+    sim = edmd.Simulation(state, 0.9, roughness=edmd.ConstantRoughness(0.3, inertia=0.4))
+    log = ThermoLog(Every(per_particle=1.0))
+    sim.attach(log)
+    sim.run(collisions=3 * 150)
+    assert log.columns == thermo.columns(1, dim, rough=True)
+    rec = log.to_records()
+    assert rec.T_rotational[0] == pytest.approx(0.7, rel=1e-12)
+    np.testing.assert_array_equal(rec.T_translational, rec.temperature)
+    np.testing.assert_allclose(rec.T_ratio, rec.T_rotational / rec.T_translational, rtol=1e-15)
+    last = two_temperatures(sim.velocities, sim.angular_velocities, sim.state.masses,
+                            sim.moments_of_inertia)
+    assert rec.T_rotational[-1] == pytest.approx(sim.rotational_temperature, rel=1e-12)
+    assert rec.a2_rotational[-1] == pytest.approx(last.a2_rot, rel=1e-10, abs=1e-12)
+
+
+def test_a_smooth_thermo_log_has_no_spin_columns():
+    import edmd
+    from edmd.observe import Every, ThermoLog
+
+    sim = edmd.Simulation(edmd.State.random(60, 2, packing_fraction=0.1, seed=1), 0.9)
+    log = ThermoLog(Every(per_particle=1.0))
+    sim.attach(log)
+    sim.run(collisions=60)
+    assert ",".join(log.columns) == PLAIN_2D

@@ -341,7 +341,13 @@ class ThermoLog(Observer):
       ``wall_pressure_y_upper``, …: the normal momentum the wall took up over the interval
       per time and area, ΔJ / (Δt A), A = V / L_k; and ``wall_work``: the kinetic energy all
       walls have put in since the start (negative: taken out);
-    - with gravity, ``potential_energy``: −Σ m g·r.
+    - with gravity, ``potential_energy``: −Σ m g·r;
+    - with rough, spinning particles (``Simulation(roughness=...)``), last:
+      ``T_translational`` (T_tr, the same value as ``temperature``), ``T_rotational``
+      (T_rot = Σ I ω² / (f N), f = 1 rotational degree of freedom per disk in 2D, 3 per sphere
+      in 3D, I the moments of inertia), ``T_ratio`` (T_rot/T_tr) and ``a2_rotational``
+      (f/(f+2) ⟨(I ω²)²⟩/⟨I ω²⟩² − 1, the Sonine coefficient of √I ω; 0 for Gaussian spins).
+      Smooth runs have none of these columns.
 
     ``pressure``, ``compressibility``, ``collision_rate`` and the wall pressures are NaN on
     the first row (no interval)
@@ -371,7 +377,11 @@ class ThermoLog(Observer):
                         for s, ((d, m), c) in enumerate(zip(uniq, counts))]
         self._walled = sim.boundaries.axes(self._dim)
         self._gravity = bool(np.any(sim.gravity))
-        self._columns = _thermo.columns(len(uniq), self._dim, self._walled, self._gravity)
+        self._rough = sim.roughness.rough
+        # the moments of inertia never change during a run: read them once
+        self._inertia = sim.moments_of_inertia if self._rough else None
+        self._columns = _thermo.columns(len(uniq), self._dim, self._walled, self._gravity,
+                                        self._rough)
 
     def state_dict(self) -> dict:
         """What a resumed run needs to continue the log exactly: the previous sample (time,
@@ -427,8 +437,21 @@ class ThermoLog(Observer):
         walls = (*map(float, on_walls), float(sim.wall_work.sum())) if self._walled else ()
         if self._gravity:
             walls = (*walls, sim.potential_energy)
+        spins = self._spin_columns(sim, temp) if self._rough else ()
         self._rows.append((time, coll, 2.0 * coll / n, temp, *map(float, t_species), ke,
-                           pressure, z, a2, sim.dissipated_energy, *map(float, p), rate, *walls))
+                           pressure, z, a2, sim.dissipated_energy, *map(float, p), rate, *walls,
+                           *spins))
+
+    def _spin_columns(self, sim, t_tr: float) -> tuple:
+        """(T_tr, T_rot, T_rot/T_tr, a2 of the spins) of rough particles now."""
+        w = sim.angular_velocities
+        f = w.shape[1]
+        rot2 = self._inertia * np.sum(w * w, axis=1)  # I ω² per particle
+        t_rot = float(np.sum(rot2) / (f * self._n))
+        ratio = t_rot / t_tr if t_tr > 0 else math.nan
+        m2 = float(np.mean(rot2))
+        a2 = f / (f + 2.0) * float(np.mean(rot2 * rot2)) / (m2 * m2) - 1.0 if m2 > 0 else math.nan
+        return (t_tr, t_rot, ratio, a2)
 
     # -------------------------------------------------------------- export
     @property

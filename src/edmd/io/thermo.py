@@ -18,13 +18,15 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 
-__all__ = ["HEAD", "TAIL", "INTEGER_COLUMNS", "columns", "dtype", "format_cell", "write",
+__all__ = ["HEAD", "TAIL", "ROUGH", "INTEGER_COLUMNS", "columns", "dtype", "format_cell", "write",
            "append", "read", "read_columns"]
 
 #: The first columns of every table: time, pair collisions C, c = 2C/N, temperature T.
 HEAD = ("time", "collisions", "collisions_per_particle", "temperature")
 #: The columns after the per-species temperatures.
 TAIL = ("kinetic_energy", "pressure", "compressibility", "a2", "dissipated_energy")
+#: The columns of rough (spinning) particles, last in the table; a smooth run has none of them.
+ROUGH = ("T_translational", "T_rotational", "T_ratio", "a2_rotational")
 #: Columns stored as int64 (all others are float64).
 INTEGER_COLUMNS = ("collisions",)
 
@@ -32,18 +34,20 @@ _AXES = "xyz"
 
 
 def columns(n_species: int, dim: int, walled_axes: Sequence[int] = (),
-            gravity: bool = False) -> list[str]:
+            gravity: bool = False, rough: bool = False) -> list[str]:
     """The column names, in order, of a table of ``n_species`` species in ``dim`` dimensions.
 
     ``walled_axes``: the indices (0 = x, ...) of the axes bounded by walls, each adding a
     ``wall_pressure_<axis>_lower`` and ``_upper`` column, and one ``wall_work`` column after
-    them; ``gravity`` adds ``potential_energy``. :class:`edmd.observe.ThermoLog` documents what
-    each column means.
+    them; ``gravity`` adds ``potential_energy``; ``rough`` (spinning particles) adds the
+    :data:`ROUGH` columns at the end, so the columns of a smooth table never change.
+    :class:`edmd.observe.ThermoLog` documents what each column means.
     """
     walls = [f"wall_pressure_{_AXES[k]}_{end}" for k in walled_axes for end in ("lower", "upper")]
     return (list(HEAD) + [f"temperature_{s}" for s in range(n_species)] + list(TAIL)
             + [f"momentum_{c}" for c in _AXES[:dim]] + ["collision_rate"] + walls
-            + (["wall_work"] if walls else []) + (["potential_energy"] if gravity else []))
+            + (["wall_work"] if walls else []) + (["potential_energy"] if gravity else [])
+            + (list(ROUGH) if rough else []))
 
 
 def dtype(names: Sequence[str]) -> np.dtype:
