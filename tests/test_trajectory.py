@@ -187,3 +187,61 @@ def test_files_get_the_ordinary_permissions(tmp_path):
         assert stat.S_IMODE(os.stat(tmp_path / "a.gsd").st_mode) == 0o600
     finally:
         os.umask(old)
+
+
+# ------------------------------------------------------------- rough particles (issue 17)
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test_spins_round_trip_in_the_hoomd_angmom_convention(tmp_path, dim, precision):
+    q = 0.4
+    state = edmd.State.random(40, dim, packing_fraction=0.1, seed=5, diameters=[1.0, 1.2] * 20,
+                              masses=[1.0, 2.0] * 20, spin_temperature=0.8, inertia=q)
+    path = tmp_path / "rough.gsd"
+    with TrajectoryWriter(path, precision=precision, inertia=q) as w:
+        w.append(state, 0, 0.0)
+        w.append(state, 10, 1.0)
+    moment = q * state.masses * (0.5 * state.diameters) ** 2
+    axes = [2] if dim == 2 else [0, 1, 2]
+    with gsd.hoomd.open(path, "r") as traj:
+        f = traj[1]
+        I3 = np.asarray(f.particles.moment_inertia, np.float64)
+        P = np.asarray(f.particles.angmom, np.float64)
+        assert np.asarray(f.particles.orientation).tolist() == [[1, 0, 0, 0]] * 40
+    rtol = 1e-6 if precision == "single" else 1e-15
+    expect_I = np.zeros((40, 3))
+    expect_I[:, axes] = moment[:, None]
+    np.testing.assert_allclose(I3, expect_I, rtol=rtol)
+    # P = 2 q ⊗ (0, I ω) with q the identity: (0, 2 I ω)
+    expect_P = np.zeros((40, 4))
+    expect_P[:, 1:][:, axes] = 2.0 * moment[:, None] * state.angular_velocities
+    np.testing.assert_allclose(P, expect_P, rtol=rtol)
+    back = read_frame(path, 1)
+    np.testing.assert_allclose(back.angular_velocities, state.angular_velocities, rtol=2 * rtol)
+    assert back.angular_velocities.shape == (40, 1 if dim == 2 else 3)
+
+
+def test_smooth_frames_have_no_spins(tmp_path):
+    state = edmd.State.random(20, 2, packing_fraction=0.1, seed=1)
+    path = tmp_path / "smooth.gsd"
+    with TrajectoryWriter(path) as w:
+        w.append(state)
+    with gsd.hoomd.open(path, "r") as traj:
+        assert not np.any(traj[0].particles.moment_inertia)
+    assert not read_frame(path).spinning
+    spinning = edmd.State.random(20, 2, packing_fraction=0.1, seed=1, spin_temperature=1.0)
+    with TrajectoryWriter(tmp_path / "x.gsd") as w, pytest.raises(ValueError, match="inertia="):
+        w.append(spinning)
+
+
+def test_a_rough_run_directory_writes_its_spins(tmp_path):
+    from edmd import runner
+
+    out = tmp_path / "run"
+    runner.run_directory({"system": {"n": 100, "seed": 2, "spin_temperature": 1.0},
+                          "model": {"restitution": 0.9,
+                                    "roughness": {"kind": "constant", "beta": 0.0}},
+                          "run": {"collisions_per_particle": 2}}, str(out), quiet=True)
+    sim = edmd.Simulation.load(str(out / "checkpoint.npz"))
+    last = read_frame(out / "trajectory.gsd", -1)
+    np.testing.assert_allclose(last.angular_velocities, sim.angular_velocities, rtol=1e-6,
+                               atol=1e-7)

@@ -144,6 +144,12 @@ def _spin_options(config: Config) -> dict:
     return {"spin_temperature": t, "inertia": q}
 
 
+def _inertia_of(config: Config) -> float | None:
+    """The shape factor q of I = q m (σ/2)² the trajectory records (None: smooth, no spins)."""
+    model = config.model.roughness_model()
+    return model.shape_factor(config.system.dim) if model.rough else None
+
+
 def build_state(config: Config, text: str | None = None, source: str | None = None):
     """The initial :class:`~edmd.State` a config describes (the same config and seed give the
     same state, bit for bit). Raises :class:`ConfigError` if the [system] table asks for an
@@ -478,7 +484,8 @@ class _Recorders:
         # the walls and the field go into every frame, so that a reader knows where they are
         self.writer = TrajectoryWriter(self.traj_path, "a" if saved else "w",
                                        boundaries=config.boundary.boundaries(),
-                                       gravity=config.boundary.gravity or None)
+                                       gravity=config.boundary.gravity or None,
+                                       inertia=_inertia_of(config))
         self.last_frame_step = self.writer.last_step()
         self.snapshots = None
         if rec.snapshot_every > 0:

@@ -21,6 +21,20 @@ Conventions of the files written here:
   periodic axes; a sinusoidal wall moves). A particle's centre stays its radius away from a
   wall plane. :func:`read_walls` reads them back. Readers that know nothing of them (OVITO,
   freud) see two more log arrays.
+- Rough, spinning particles (a :class:`TrajectoryWriter` given ``inertia=q``, the shape factor
+  of the run's :mod:`edmd.roughness` model): ``particles/moment_inertia`` (N, 3) holds the
+  principal moments of inertia, I = q m (σ/2)² about every axis in 3D and (0, 0, I) in 2D
+  (a disk turns about z only), and ``particles/angmom`` (N, 4) the angular momenta in the
+  HOOMD schema's convention: the quaternion P = 2 q ⊗ (0, S), S = I ω the angular momentum
+  in the particle's body frame and q its orientation (HOOMD-blue documentation, "Anisotropic
+  particles: quaternions for angular momentum", after Kamberaj, Low & Neal, J. Chem. Phys.
+  122, 224114 (2005); the schema's table: gsd documentation, "HOOMD schema"). edmd's
+  particles are spheres without an orientation to track, so ``particles/orientation`` is
+  not written and reads as the schema's default, the identity (1, 0, 0, 0); the body frame
+  is then the lab frame and what is stored is exactly P = (0, 2 I ω_x, 2 I ω_y, 2 I ω_z)
+  (2D: (0, 0, 0, 2 I ω_z)). :func:`frame_to_state` turns them back into angular
+  velocities ω = P_vec / (2 I). A file without ``moment_inertia`` (a smooth run) reads
+  without spins.
 - Floats are stored in single precision by default, as HOOMD and most readers expect
   (``precision="double"`` keeps float64, for readers that support it). Exact restarts use
   checkpoints, never trajectories.
@@ -82,13 +96,29 @@ def walls_log(boundaries, gravity, box, time: float | None) -> dict:
             WALL_POSITIONS_KEY: planes}
 
 
+def _spin_chunks(state: State, inertia: float, ftype) -> tuple[np.ndarray, np.ndarray]:
+    """(``particles/moment_inertia``, ``particles/angmom``) of a rough ``state`` whose moments
+    of inertia are I = ``inertia`` × m (σ/2)², in the convention of the module docstring."""
+    n, dim = state.n, state.dim
+    moment = inertia * state.masses * (0.5 * state.diameters) ** 2
+    w = state.angular_velocities  # (N, 1) ω_z in 2D, (N, 3) in 3D
+    axes = slice(2, 3) if dim == 2 else slice(0, 3)
+    principal = np.zeros((n, 3), ftype)
+    principal[:, axes] = moment[:, None]
+    angmom = np.zeros((n, 4), ftype)
+    # P = 2 q ⊗ (0, I ω) with q the identity: the vector part is 2 I ω
+    angmom[:, 1:][:, axes] = 2.0 * moment[:, None] * w
+    return principal, angmom
+
+
 def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
                    log: dict | None = None, precision: str = "single", boundaries=None,
-                   gravity=None):
+                   gravity=None, inertia: float | None = None):
     """A ``gsd.hoomd.Frame`` of ``state`` (positions shifted to [−L/2, L/2), 2D padded with
     z = 0 and Lz = 0). ``collisions`` becomes ``configuration.step``; ``time`` and the
     ``log`` scalars go to ``log/<name>``; with ``boundaries`` (and ``gravity``) the walls'
-    entries (:func:`walls_log`) too."""
+    entries (:func:`walls_log`) too; with ``inertia`` (the shape factor q of I = q m (σ/2)²
+    of rough particles) the moments of inertia and angular momenta (module docstring)."""
     hoomd = _gsd()
     ftype = np.float64 if precision == "double" else np.float32
     n, dim = state.n, state.dim
@@ -121,6 +151,12 @@ def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
     frame.particles.image = image
     frame.particles.diameter = state.diameters.astype(ftype)
     frame.particles.mass = state.masses.astype(ftype)
+    if inertia is not None:
+        frame.particles.moment_inertia, frame.particles.angmom = _spin_chunks(state, inertia,
+                                                                             ftype)
+    elif state.spinning:
+        raise ValueError("the state's particles spin: give inertia= (the shape factor q of "
+                         "the roughness model, sim.roughness.shape_factor(dim)) to record them")
     scalars = {"collisions": int(collisions),
                "collisions_per_particle": 2.0 * int(collisions) / n,
                "temperature": state.temperature, "kinetic_energy": state.kinetic_energy}
@@ -143,8 +179,11 @@ def state_to_frame(state: State, collisions: int = 0, time: float | None = None,
 
 def frame_to_state(frame) -> State:
     """The :class:`~edmd.State` of a GSD frame: positions shifted back to [0, L), the box,
-    velocities (zero if absent), diameters, masses and images. Values keep the file's precision
-    (float32 by default), so the state is the recorded one to about 1e-7 relative."""
+    velocities (zero if absent), diameters, masses and images, and the angular velocities of
+    rough particles (ω = P_vec / (2 I) from ``particles/angmom`` and
+    ``particles/moment_inertia``, module docstring; none when the frame has no moments of
+    inertia). Values keep the file's precision (float32 by default), so the state is the
+    recorded one to about 1e-7 relative."""
     conf = frame.configuration
     dim = int(conf.dimensions)
     box = np.asarray(conf.box, np.float64)[:dim]
@@ -160,8 +199,35 @@ def frame_to_state(frame) -> State:
     mass = frame.particles.mass
     diam = np.ones(n) if diam is None else np.asarray(diam, np.float64)
     mass = np.ones(n) if mass is None else np.asarray(mass, np.float64)
+    spins = _angular_velocities(frame, n, dim)
     # rounded coordinates may touch: the recorded state had no overlaps, so do not check
-    return State(pos + box / 2.0, vel, box, diam, mass, images=img, check_overlaps=False)
+    return State(pos + box / 2.0, vel, box, diam, mass, images=img, check_overlaps=False,
+                 angular_velocities=spins)
+
+
+def _angular_velocities(frame, n: int, dim: int) -> np.ndarray | None:
+    """ω of a frame's rough particles, (N, 1) in 2D, (N, 3) in 3D; None for a frame without
+    moments of inertia. The orientation must be the identity (the only one edmd writes)."""
+    moment = frame.particles.moment_inertia
+    if moment is None:
+        return None
+    moment = np.asarray(moment, np.float64).reshape(n, 3)
+    if not np.any(moment):
+        return None
+    axes = slice(2, 3) if dim == 2 else slice(0, 3)
+    angmom = frame.particles.angmom
+    if angmom is None:
+        return np.zeros((n, axes.stop - axes.start))
+    angmom = np.asarray(angmom, np.float64).reshape(n, 4)
+    q = frame.particles.orientation
+    if q is not None and not np.all(np.asarray(q).reshape(n, 4) == (1.0, 0.0, 0.0, 0.0)):
+        raise TrajectoryError("the frame's particles have orientations other than the identity "
+                              "(not an edmd file): their angular velocities cannot be read as "
+                              "edmd's spins")
+    moment = moment[:, axes]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(moment > 0, angmom[:, 1:][:, axes] / (2.0 * moment), 0.0)
+    return w
 
 
 def _open_read(path):
@@ -266,11 +332,14 @@ class TrajectoryWriter:
     run; it is created if missing). ``precision`` is ``"single"`` (default) or ``"double"``.
     ``boundaries`` (an :class:`edmd.Boundaries`, e.g. ``sim.boundaries``) and ``gravity``
     (``sim.gravity``) go into every frame's log when the box has walls (:func:`walls_log`,
-    :func:`read_walls`). Use as a context manager or call :meth:`close`.
+    :func:`read_walls`). ``inertia``, the shape factor q of I = q m (σ/2)² of rough particles
+    (``sim.roughness.shape_factor(dim)``), records their moments of inertia and angular
+    momenta (``particles/moment_inertia``, ``particles/angmom``: the module docstring); None
+    (smooth particles) writes neither. Use as a context manager or call :meth:`close`.
     """
 
     def __init__(self, path, mode: str = "w", precision: str = "single", boundaries=None,
-                 gravity=None):
+                 gravity=None, inertia: float | None = None):
         if mode not in ("w", "a", "x"):
             raise ValueError(f"mode must be 'w', 'a' or 'x', got {mode!r}")
         if precision not in ("single", "double"):
@@ -281,6 +350,7 @@ class TrajectoryWriter:
         walled = boundaries is not None and not boundaries.periodic_everywhere
         self.boundaries = boundaries if walled else None
         self.gravity = None if gravity is None else np.asarray(gravity, np.float64)
+        self.inertia = None if inertia is None else float(inertia)
         kw = {"precision": "double"} if precision == "double" else {}
         perm = _mode_of(self.path)
         try:
@@ -294,7 +364,7 @@ class TrajectoryWriter:
                log: dict | None = None) -> None:
         """Write one frame: ``state`` at pair-collision count ``collisions`` and ``time``."""
         self._traj.append(state_to_frame(state, collisions, time, log, self.precision,
-                                         self.boundaries, self.gravity))
+                                         self.boundaries, self.gravity, self.inertia))
 
     def last_step(self) -> int | None:
         """``configuration.step`` of the last frame (None if the file is empty)."""
