@@ -157,3 +157,57 @@ def test_older_run_files_give_the_model_from_the_config_table(tmp_path):
         {"system": {"n": 100, "dim": 2}, "model": {"restitution": {"model": "nope"}}}))
     with pytest.raises(AnalysisError, match="restitution model"):
         Run(tmp_path)
+
+
+# ------------------------------------------------------------- rough particles (issue 17)
+def _rough_run(tmp_path, name, roughness, restitution=0.9):
+    from edmd import runner
+
+    out = str(tmp_path / name)
+    runner.run_directory({"system": {"n": 400, "packing_fraction": 0.1, "seed": 2},
+                          "model": {"restitution": restitution, "roughness": roughness},
+                          "run": {"collisions_per_particle": 40},
+                          "record": {"thermo_every": 0.5, "snapshot_every": 10}},
+                         out, quiet=True)
+    return out
+
+
+def test_a_rough_run_has_two_temperatures_against_theory(tmp_path):
+    from edmd.analysis import theory
+    from edmd.analyze import analyze_directory, report_directory
+
+    out = _rough_run(tmp_path, "rough", {"kind": "constant", "beta": 0.5})
+    a = analyze_directory(out)
+    assert a["run"]["roughness"] == {"kind": "constant", "beta": 0.5, "inertia": None}
+    tt = a["two_temperatures"]
+    assert tt["status"] == "ok"
+    assert tt["ratio_theory"] == pytest.approx(theory.rough_hcs_temperature_ratio(0.9, 0.5, 2))
+    # N = 400: T_rot/T_tr fluctuates by ~7 % from row to row; the mean over 20 collisions
+    # per particle lies within 15 % of the Maxwellian value (measured: −9 %)
+    assert abs(tt["ratio_relative_deviation"]) < 0.15
+    assert tt["ratio_err"] > 0
+    assert tt["cooling_rate_per_collision"] == pytest.approx(
+        tt["cooling_rate_per_collision_theory"], rel=0.2)
+    assert "rough particles" in " ".join(a["cooling"]["notes"])
+    html = open(report_directory(out, movie=False)).read()
+    assert "<h2>Two temperatures (rough particles)</h2>" in html
+    assert "rough (constant: β = 0.5, q = 0.5)" in html
+
+
+def test_the_theory_ratio_is_skipped_with_a_reason(tmp_path):
+    from edmd.analyze import analyze_directory, report_directory
+
+    out = _rough_run(tmp_path, "walton", {"kind": "walton", "friction": 0.3, "beta": 0.6})
+    tt = analyze_directory(out)["two_temperatures"]
+    assert tt["status"] == "ok" and tt["ratio_theory"] is None
+    assert "constant tangential restitution" in tt["theory_reason"]
+    assert "Walton" in tt["theory_reason"]
+    html = open(report_directory(out, movie=False)).read()
+    assert "no theory ratio" in html
+
+
+def test_a_smooth_run_skips_the_two_temperatures(runs):
+    from edmd.analyze import analyze_directory
+
+    tt = analyze_directory(runs / "cool", figures=False, write=False)["two_temperatures"]
+    assert tt["status"] == "skipped" and "smooth particles" in tt["reason"]

@@ -17,6 +17,11 @@
 ``cooling``           inelastic runs: Haff fit T(t) = T0/(1 + t/t0)² with the theory t0 (constant
                       or TC model with a nominal ε, one particle size and mass), −d ln T/dc with
                       (1 − ε²)/d, a2 of the last frame with the DSMC value.
+``two_temperatures``  rough (spinning) particles: T_tr and T_rot against collisions per
+                      particle, the ratio T_rot/T_tr over the second half against the
+                      Maxwellian homogeneous-cooling value
+                      (:func:`edmd.analysis.theory.rough_hcs_temperature_ratio`) when ε and β
+                      are constant, the box periodic and the particles alike.
 ``structure``         the last frame: g(r) (and the contact value), clusters (bond ≤ 1.1 σ_max),
                       local density in cells of ≈ 5 σ.
 
@@ -45,6 +50,7 @@ from .errors import AnalysisError, EdmdError
 from .io.files import atomic_file
 from .restitution import Viscoelastic
 from .restitution import from_dict as restitution_from_dict
+from .roughness import from_dict as roughness_from_dict
 
 __all__ = ["AnalysisError", "analyze_directory", "plot_directory", "report_directory", "load_run",
            "ANALYSIS_FILE", "FIGURES_DIR"]
@@ -71,6 +77,23 @@ def _restitution_model(d: dict):
         return restitution_from_dict(d)
     except (EdmdError, TypeError) as exc:
         raise AnalysisError(f"config.resolved.json: cannot read the restitution model {d}: "
+                            f"{exc}") from None
+
+
+def _roughness_model(config: dict):
+    """The :mod:`edmd.roughness` model of a run directory: ``derived.roughness_model`` (the
+    model's ``to_dict()``), or in files without it the config's ``[model] roughness`` (a table,
+    "smooth" or absent: smooth)."""
+    d = config.get("derived", {}).get("roughness_model")
+    if d is None:
+        d = config.get("model", {}).get("roughness")
+    if d == "smooth":
+        d = None
+    try:
+        return roughness_from_dict(None if d is None else
+                                   {k: v for k, v in d.items() if v is not None})
+    except (EdmdError, TypeError, AttributeError) as exc:
+        raise AnalysisError(f"config.resolved.json: cannot read the roughness model {d}: "
                             f"{exc}") from None
 
 
@@ -110,6 +133,9 @@ class Run:
         #: the edmd.restitution model of the run; "elastic" is the model's own verdict
         self.restitution = _restitution_model(model)
         self.elastic = self.restitution.elastic
+        #: the edmd.roughness model of the run (Smooth for runs without spins)
+        self.roughness = _roughness_model(self.config)
+        self.rough = self.roughness.rough
         # walls and driving (edmd.boundary, edmd.driving): the walled axes and the driving
         self.boundaries = der.get("boundaries") or {}
         bounds = Boundaries.from_dict(self.boundaries)
@@ -289,9 +315,101 @@ def _model_text(run: Run) -> str:
     m = dict(run.model)
     kind = m.pop("model", "constant")
     if kind == "constant":
-        return "elastic" if m.get("eps") == 1.0 else f"ε = {m.get('eps'):g}"
-    return kind + " (" + ", ".join(f"{k} = {v:g}" if isinstance(v, (int, float)) else
-                                   f"{k} = {v}" for k, v in m.items()) + ")"
+        text = "elastic" if m.get("eps") == 1.0 else f"ε = {m.get('eps'):g}"
+    else:
+        text = kind + " (" + ", ".join(f"{k} = {v:g}" if isinstance(v, (int, float)) else
+                                       f"{k} = {v}" for k, v in m.items()) + ")"
+    return text + _roughness_text(run)
+
+
+def _roughness_text(run: Run) -> str:
+    """", rough (constant: β = 0.5, q = 0.4)" and the like; empty for smooth particles."""
+    if not run.rough:
+        return ""
+    r = run.roughness.to_dict()
+    kind = r.pop("kind")
+    q = run.roughness.shape_factor(run.dim)
+    parts = [f"β = {r['beta']:g}"] + ([f"μ = {r['friction']:g}"] if "friction" in r else [])
+    return f", rough ({kind}: {', '.join(parts)}, q = {q:g})"
+
+
+def _hcs_ratio_theory(run: Run) -> tuple[float | None, str]:
+    """(T_rot/T_tr of the homogeneous cooling state in the Maxwellian theory, or None; why
+    there is none, or else the theory's name)."""
+    from .analysis import theory
+    from .roughness import ConstantRoughness
+
+    if run.model.get("model", "constant") != "constant":
+        return None, (f"no theory ratio: it is for a constant ε, the run's restitution model is "
+                      f"{run.model.get('model')!r}")
+    if not isinstance(run.roughness, ConstantRoughness):
+        return None, ("no theory ratio: it is for a constant tangential restitution β, the "
+                      f"run's roughness model is {type(run.roughness).__name__}")
+    if run.walled or run.driving is not None:
+        return None, ("no theory ratio: walls or driving make the gas other than a homogeneous "
+                      "cooling state")
+    if not run.monodisperse:
+        return None, "no theory ratio: it is for particles of one size and mass"
+    if run.roughness.beta <= -1.0:
+        return None, "no theory ratio: β = −1 is smooth (the spins never change)"
+    q = run.roughness.shape_factor(run.dim)
+    r = float(theory.rough_hcs_temperature_ratio(float(run.eps), run.roughness.beta, run.dim, q))
+    return r, ("Maxwellian HCS theory (Huthmann & Zippelius 1997; Luding et al. 1998), "
+               "edmd.analysis.theory.rough_hcs_temperature_ratio")
+
+
+def _two_temperatures(run: Run, figs) -> dict:
+    """T_tr and T_rot of a rough run from its thermo log, and their ratio against theory."""
+    from .analysis import theory
+    from .analysis.rotation import temperature_ratio
+
+    if not run.rough:
+        raise _Skip("smooth particles: no spins (set model.roughness for rough ones)")
+    th = run.thermo
+    if "T_rotational" not in th.dtype.names:
+        raise _Skip("thermo.csv has no T_rotational column (written by an older edmd)")
+    c = np.asarray(th["collisions_per_particle"], float)
+    t_tr = np.asarray(th["T_translational"], float)
+    t_rot = np.asarray(th["T_rotational"], float)
+    ok = np.isfinite(t_tr) & (t_tr > 0) & np.isfinite(t_rot)
+    if ok.sum() < 4:
+        raise _Skip(f"{int(ok.sum())} thermo rows with T_tr > 0; need at least 4")
+    c, t_tr, t_rot = c[ok], t_tr[ok], t_rot[ok]
+    c_min = 0.5 * float(c[-1])  # the ratio settles within a few collisions per particle
+    r_th, why = _hcs_ratio_theory(run)
+    res = temperature_ratio(c, t_tr, t_rot, c_min=c_min, theory=r_th)
+    out = {"c_min": c_min, "ratio": res.mean, "ratio_err": res.mean_err, "blocks": res.blocks,
+           "ratio_theory": r_th, "theory": why if r_th is not None else None,
+           "T_translational_final": float(t_tr[-1]), "T_rotational_final": float(t_rot[-1]),
+           "ratio_initial": float(res.ratio[0])}
+    sel = c >= c_min
+    if r_th is None:
+        out["theory_reason"] = why
+    else:
+        out["ratio_relative_deviation"] = res.mean / r_th - 1.0
+        if sel.sum() >= 3:
+            # in the HCS both temperatures decay alike: the slope of ln T_tr against c
+            out["cooling_rate_per_collision"] = float(-np.polyfit(c[sel], np.log(t_tr[sel]),
+                                                                  1)[0])
+            out["cooling_rate_per_collision_theory"] = float(
+                theory.rough_hcs_cooling_rate_per_collision(
+                    float(run.eps), run.roughness.beta, run.dim,
+                    run.roughness.shape_factor(run.dim)))
+    if "a2_rotational" in th.dtype.names:
+        m, e = _series_mean_err(np.asarray(th["a2_rotational"], float)[ok][sel])
+        out["a2_rotational_second_half"], out["a2_rotational_second_half_err"] = m, e
+    if figs is not None:
+        fig, ax = _fig(1, 2, (9.0, 3.8))
+        cooling = t_tr[0] / max(t_tr[-1], 1e-300) > 3
+        plot = ax[0, 0].semilogy if cooling else ax[0, 0].plot
+        plot(c, t_tr, "C0-", lw=1, label="$T_{tr}$")
+        plot(c, t_rot, "C1-", lw=1, label="$T_{rot}$")
+        ax[0, 0].set_xlabel("collisions per particle c")
+        ax[0, 0].set_ylabel("temperature")
+        ax[0, 0].legend(frameon=False)
+        res.plot(ax[0, 1])
+        figs.save(fig, "two_temperatures")
+    return out
 
 
 def _thermalization(run: Run, figs) -> dict:
@@ -511,6 +629,9 @@ def _cooling(run: Run, figs) -> dict:
                         theory.sonine_a2_van_noije_ernst(eps, run.dim))
     except _Skip as e:
         out["a2_last_frame"] = {"status": "skipped", "reason": str(e)}
+    if run.rough:
+        notes.append("rough particles: the theory values here are those of smooth ones; "
+                     "see the two temperatures for the rough cooling state")
     if notes:
         out["notes"] = notes
     if figs is not None:
@@ -635,8 +756,8 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
 
     Returns the analysis dict (as written): ``run`` (n, dim, η, model, elastic), ``figures``
     (name → paths relative to ``run_dir``), and one entry per analysis — ``thermo``,
-    ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``profiles`` (runs with
-    walls), ``structure`` — each
+    ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``two_temperatures``
+    (rough runs), ``profiles`` (runs with walls), ``structure`` — each
     with ``status`` ("ok", "skipped" or "failed") and, unless ok, ``reason``.
     """
     import edmd
@@ -653,12 +774,14 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
     _attempt(res, "maxwell_boltzmann", _mb, run, figs, c_from)
     _attempt(res, "subbox", _subbox, run, figs, c_from)
     _attempt(res, "cooling", _cooling, run, figs)
+    _attempt(res, "two_temperatures", _two_temperatures, run, figs)
     _attempt(res, "profiles", _profiles, run, figs)
     _attempt(res, "structure", _structure, run, figs)
     out = {"edmd_version": edmd.__version__, "run_dir": os.path.abspath(run.dir),
            "source": source, "options": {"figures": bool(figures), "svg": bool(svg)},
            "run": {"n": run.n, "dim": run.dim, "packing_fraction": run.eta,
-                   "box": run.box, "model": run.model, "elastic": run.elastic},
+                   "box": run.box, "model": run.model, "elastic": run.elastic,
+                   "roughness": run.roughness.to_dict()},
            **res,
            "figures": ({k: [os.path.relpath(p, run.dir) for p in v]
                         for k, v in figs.paths.items()} if figs else {})}
@@ -734,6 +857,12 @@ FIGURE_CAPTIONS = {
                     "against collisions per particle, a straight line on the log axis in a "
                     "homogeneous cooling state. Look for the data leaving the lines — "
                     "clustering.",
+    "two_temperatures": "Left: the translational and rotational temperatures T_tr = "
+                        "Σ m (v − V_cm)²/(dN) and T_rot = Σ I ω²/(fN) against collisions per "
+                        "particle. Right: their ratio, its mean over the second half (band) "
+                        "and the Maxwellian homogeneous-cooling value (dashed, if it applies). "
+                        "Look for the ratio settling on a plateau while both temperatures "
+                        "fall alike.",
     "profiles": "Number density (left axis) and temperature (right axis) in 20 slabs along the "
                 "walled axis, averaged over the second half of the frames, errors over blocks "
                 "of frames. Look for the depleted layers at the walls and for the temperature "
@@ -883,6 +1012,9 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                                 figs("cooling_haff"),
                                 {"columns": ["quantity", "simulation", "theory"], "rows": rows},
                                 captions=caps("cooling_haff")))
+    tt = a.get("two_temperatures", {})
+    if tt.get("status") == "ok":
+        sections.append(_two_temperatures_section(tt, figs, caps))
     pr = a.get("profiles", {})
     if pr.get("status") == "ok":
         sections.append(Section(f"Profiles along {pr['axis']}", [
@@ -924,8 +1056,8 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                           "(movie.gif; movie.mp4 beside it for download if written).")
         sections.append(Section("Movie", txt, videos=[gif] if have == source else []))
     skipped = [[k, a[k].get("status"), a[k].get("reason", "")] for k in
-               ("thermalization", "maxwell_boltzmann", "subbox", "cooling", "profiles",
-                "structure")
+               ("thermalization", "maxwell_boltzmann", "subbox", "cooling",
+                "two_temperatures", "profiles", "structure")
                if isinstance(a.get(k), dict) and a[k].get("status") != "ok"]
     if skipped:
         sections.append(Section("Analyses not run", [],
@@ -937,6 +1069,32 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
                         intro=f"N = {run.n}, {run.dim}D, η = {run.eta}, {_model_text(run)}. "
                               "Units: σ = m = k_B = 1. Numbers are value ± standard error.",
                         meta={SOURCE_KEY: json.dumps(a.get("source"), sort_keys=True)})
+
+
+def _two_temperatures_section(tt: dict, figs, caps):
+    """The report's section of a rough run: the ratio T_rot/T_tr against its theory value."""
+    from .report import Section
+
+    c_min = f"c ≥ {tt['c_min']:.3g}"
+    rows = [[f"T_rot / T_tr, {c_min}", _pm(tt["ratio"], tt["ratio_err"]),
+             _pm(tt["ratio_theory"], None) if tt.get("ratio_theory") is not None else "n/a"]]
+    if "cooling_rate_per_collision" in tt:
+        rows.append([f"−d ln T_tr / dc, {c_min}", _pm(tt["cooling_rate_per_collision"], None),
+                     _pm(tt["cooling_rate_per_collision_theory"], None)])
+    if tt.get("a2_rotational_second_half") is not None:
+        rows.append(["a2 of the spins, second half",
+                     _pm(tt["a2_rotational_second_half"], tt.get("a2_rotational_second_half_err")),
+                     "0 (Maxwellian)"])
+    rows.append(["T_tr, T_rot at the end", f"{tt['T_translational_final']:.4g}, "
+                                           f"{tt['T_rotational_final']:.4g}", ""])
+    text = [f"Theory: {tt['theory']}." if tt.get("theory") else tt.get("theory_reason", "")]
+    if tt.get("ratio_relative_deviation") is not None:
+        text.append(f"The ratio differs from the theory by "
+                    f"{100 * tt['ratio_relative_deviation']:+.2g}% (the Maxwellian theory "
+                    "leaves out the non-Gaussian corrections of Santos et al. 2011).")
+    return Section("Two temperatures (rough particles)", text, figs("two_temperatures"),
+                   {"columns": ["quantity", "simulation", "theory"], "rows": rows},
+                   captions=caps("two_temperatures"))
 
 
 def figure_source(path: str) -> dict | None:
