@@ -164,7 +164,7 @@ def _rough_run(tmp_path, name, roughness, restitution=0.9):
     from edmd import runner
 
     out = str(tmp_path / name)
-    runner.run_directory({"system": {"n": 400, "packing_fraction": 0.1, "seed": 2},
+    runner.run_directory({"system": {"n": 400, "packing_fraction": 0.02, "seed": 2},
                           "model": {"restitution": restitution, "roughness": roughness},
                           "run": {"collisions_per_particle": 40},
                           "record": {"thermo_every": 0.5, "snapshot_every": 10}},
@@ -183,7 +183,7 @@ def test_a_rough_run_has_two_temperatures_against_theory(tmp_path):
     assert tt["status"] == "ok"
     assert tt["ratio_theory"] == pytest.approx(theory.rough_hcs_temperature_ratio(0.9, 0.5, 2))
     # N = 400: T_rot/T_tr fluctuates by ~7 % from row to row; the mean over 20 collisions
-    # per particle lies within 15 % of the Maxwellian value (measured: −9 %)
+    # per particle lies within 15 % of the Maxwellian value (measured: −6 %; +3 % for seed 3)
     assert abs(tt["ratio_relative_deviation"]) < 0.15
     assert tt["ratio_err"] > 0
     assert tt["cooling_rate_per_collision"] == pytest.approx(

@@ -88,3 +88,18 @@ def test_driven_example_runs(tmp_path):
     assert "white noise" in p.stdout and "vibrated bed" in p.stdout
     for name in ("walls_profiles.png", "vibrated_bed.png", "white_noise.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_rough_example_runs(tmp_path):
+    """examples/rough.py (the two-temperature cooling state of rough disks) runs end to end in
+    its quick mode, writes its figure, and its ratios come out near the theory."""
+    script = SCRIPT.parents[1] / "examples" / "rough.py"
+    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "rough_hcs.png").stat().st_size > 10_000
+    rows = [line.split() for line in p.stdout.splitlines()
+            if line.split()[:1] in (["-0.5"], ["0.0"], ["0.5"], ["1.0"])]
+    assert len(rows) == 4, p.stdout
+    for row in rows:  # "β  ratio ± err  theory  deviation % ..."
+        assert abs(float(row[1]) / float(row[4]) - 1) < 0.15, p.stdout
