@@ -259,9 +259,9 @@ def test_a_smooth_run_records_the_smooth_model(tmp_path):
 
 
 def test_a_rough_run_directory_resumes_exactly(tmp_path):
-    from conftest import assert_resume_matches
-
     import edmd
+
+    from conftest import assert_resume_matches
 
     assert_resume_matches(ROUGH_CFG, tmp_path, 10, 4)
     whole, part = (edmd.Simulation.load(str(tmp_path / d / "checkpoint.npz"))
