@@ -103,3 +103,18 @@ def test_rough_example_runs(tmp_path):
     assert len(rows) == 4, p.stdout
     for row in rows:  # "β  ratio ± err  theory  deviation % ..."
         assert abs(float(row[1]) / float(row[4]) - 1) < 0.15, p.stdout
+
+
+def test_transport_example_runs(tmp_path):
+    """examples/transport.py (viscosity and conductivity against Enskog) runs end to end in its
+    quick mode, writes its figure, and lands near Enskog at the low densities it runs."""
+    script = SCRIPT.parents[1] / "examples" / "transport.py"
+    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "transport.png").stat().st_size > 10_000
+    rows = [line.split() for line in p.stdout.splitlines()
+            if line.split()[:1] in (["0.10"], ["0.25"])]
+    assert len(rows) == 2, p.stdout
+    for row in rows:  # "eta  visc ± err  ratio ± err  cond ± err  ratio ± err"
+        assert abs(float(row[4]) - 1) < 0.25 and abs(float(row[10]) - 1) < 0.25, p.stdout

@@ -265,7 +265,7 @@ def test_demo_haff_run_is_homogeneous_and_on_haffs_law(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from edmd import cooling_demo
+    from edmd.demo import cooling as cooling_demo
 
     h = cooling_demo.haff_figures(str(tmp_path), seed=1, log=lambda *a: None)
     assert (tmp_path / "haff.png").exists()

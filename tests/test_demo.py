@@ -22,16 +22,6 @@ def test_the_demo_imports_without_pyplot():
     assert out.stdout.strip() == "False"
 
 
-def test_the_old_module_names_re_export_the_demo_modules():
-    from edmd import cooling_demo
-    from edmd import study as old_study
-
-    assert old_study.derived_seeds is study.derived_seeds
-    assert old_study.study_figures is study.study_figures
-    assert cooling_demo.cooling_figures is cooling.cooling_figures
-    assert cooling_demo.HAFF_ETA == cooling.HAFF_ETA
-
-
 def test_a2_figure_smoke(tmp_path):
     # the quick demo's a2 run (1000 disks, 60 collisions per particle): a PNG and finite numbers
     a2 = cooling.a2_figure(str(tmp_path), seed=1, log=lambda *a: None, c_total=60)

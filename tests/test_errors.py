@@ -102,7 +102,7 @@ def test_sweep_error_in_a_plain_click_group_exits_2(monkeypatch):
     they behave alike under `edmd` and in another click group."""
     from click.testing import CliRunner
 
-    from edmd import sweep_cli
+    from edmd.sweep import cli as sweep_cli
 
     def fail(*a, **k):
         raise errors.SweepError("no such sweep")

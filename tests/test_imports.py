@@ -31,9 +31,8 @@ LAYERS = {
     "edmd.analysis": 6,
     # rundir: one run directory (run/resume, analyze, report, movie) and its live view
     "edmd.runner": 7, "edmd.analyze": 7, "edmd.report": 7, "edmd.movie": 7, "edmd.view": 7,
-    "edmd.sweep": 8, "edmd.sweep_cli": 8,
-    # the demo package; edmd.study and edmd.cooling_demo re-export two of its modules
-    "edmd.demo": 9, "edmd.study": 9, "edmd.cooling_demo": 9,
+    "edmd.sweep": 8,
+    "edmd.demo": 9,
     "edmd.cli": 10,
 }
 

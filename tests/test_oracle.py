@@ -83,11 +83,28 @@ def test_engine_matches_oracle_rectangular_dilute():
     assert_agree(state, 0.9, 10)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**31 - 1), dim=st.sampled_from([2, 3]),
-       eta=st.floats(0.02, 0.3), eps=st.sampled_from([1.0, 0.95, 0.5]),
-       n=st.integers(2, 16))
+_SMALL_SYSTEMS = given(seed=st.integers(0, 2**31 - 1), dim=st.sampled_from([2, 3]),
+                       eta=st.floats(0.02, 0.3), eps=st.sampled_from([1.0, 0.95, 0.5]),
+                       n=st.integers(2, 16))
+
+
+# the default suite draws the same 15 systems every run (a CI run must not fail on a new
+# draw); the slow variant below explores new ones each time
+@settings(max_examples=15, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@_SMALL_SYSTEMS
 def test_random_small_systems_match_oracle(seed, dim, eta, eps, n):
+    _small_system_agrees(seed, dim, eta, eps, n)
+
+
+@pytest.mark.slow
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@_SMALL_SYSTEMS
+def test_many_random_small_systems_match_oracle(seed, dim, eta, eps, n):
+    _small_system_agrees(seed, dim, eta, eps, n)
+
+
+def _small_system_agrees(seed, dim, eta, eps, n):
     eta = min(eta, 0.2) if dim == 3 else eta
     try:
         state = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed)
@@ -100,13 +117,21 @@ def test_random_small_systems_match_oracle(seed, dim, eta, eps, n):
 
 
 def resolvable(state, restitution, collisions):
-    """True if the oracle agrees with itself to 1e-11 when every position is moved by ~1e-14:
-    then the system amplifies round-off too little to blur a 1e-9 comparison. A near-grazing
-    collision in a dilute gas can amplify it a millionfold within two collisions per particle
-    (seed 136, n = 11, η = 0.023 in 2D: 2e-8 in the velocities), and two exact integrators
-    then differ by that much."""
+    """True if the oracle agrees with itself to 1e-11 when every position is moved by ~1e-14
+    per diameter flown: then the system amplifies round-off too little to blur a 1e-9
+    comparison. A near-grazing collision in a dilute gas can amplify it a millionfold within
+    two collisions per particle (seed 136, n = 11, η = 0.023 in 2D: 2e-8 in the velocities),
+    and two exact integrators then differ by that much. The perturbation grows with the
+    longest flight because round-off does: the engine advances a particle event by event (a
+    cell crossing every few diameters), the oracle in one step, so over a flight of D
+    diameters their positions part by ~1e-16 × D per step. (Two disks at η = 0.021, seed
+    158785, fly 550 diameters to their first collision: a perturbation of 1e-14 was lost in
+    the oracle's round-off, while the engine differed from it by 2e-9.)"""
     a = reference.run(state, restitution=restitution, collisions=collisions)
-    moved = state.positions + np.random.default_rng(0).normal(0.0, 1e-14, state.positions.shape)
+    speed = float(np.max(np.linalg.norm(state.velocities, axis=1)))
+    flight = speed * float(a.times[-1]) / float(np.max(state.diameters))
+    delta = 1e-14 * max(1.0, flight)
+    moved = state.positions + np.random.default_rng(0).normal(0.0, delta, state.positions.shape)
     b = reference.run(edmd.State(moved, state.velocities, state.box, diameters=state.diameters,
                                  masses=state.masses),
                       restitution=restitution, collisions=collisions)

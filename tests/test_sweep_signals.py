@@ -41,8 +41,10 @@ def test_run_job_stops_on_the_stop_file_and_continues_bit_identically(tmp_path):
     def later():
         while not os.path.exists(os.path.join(job, "thermo.csv")):
             time.sleep(0.01)
-        with open(stop, "w") as f:
+        # whole or not at all: the job polls the file and must never read it empty
+        with open(stop + ".part", "w") as f:
             f.write("SIGTERM")
+        os.replace(stop + ".part", stop)
 
     t = threading.Thread(target=later)
     t.start()

@@ -1,0 +1,82 @@
+"""Shear viscosity and thermal conductivity of the hard-sphere fluid against Enskog's theory.
+
+Usage:  python examples/transport.py OUTDIR [--quick]
+
+For each packing fraction an elastic gas of hard spheres (3D, N = 250) runs with
+``transport=True``. The engine keeps the Einstein–Helfand moments exactly, and
+``edmd.analysis.transport`` turns their spread into η and λ with errors over 16 blocks.
+Enskog's values come from ``edmd.analysis.theory.enskog_shear_viscosity`` and
+``enskog_thermal_conductivity`` (Chapman & Cowling, §16.5).
+
+Writes transport.png into OUTDIR (η/η_E and λ/λ_E against the packing fraction) and prints one
+row per density: η, λ, their errors and their ratios to Enskog. At low density the measured
+values are at Enskog's within a few per cent. At higher density the viscosity rises above it
+(correlated collisions, the "ring" terms Enskog leaves out; Alder, Gass & Wainwright, J.
+Chem. Phys. 53, 3813 (1970)): the departures are measured, not tuned away. The full run takes
+about 4 minutes on one core once the engine is compiled; --quick (two densities, shorter runs)
+about 20 s, with errors of 5–10 %.
+
+The fit lags are set in mean free times (4 to 12): the fluxes decorrelate within a few, and
+longer lags only add noise.
+"""
+
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import edmd  # noqa: E402
+from edmd.analysis import theory, transport  # noqa: E402
+from edmd.observe import Every, HelfandLog  # noqa: E402
+
+out = sys.argv[1] if len(sys.argv) > 1 else "transport-figures"
+quick = "--quick" in sys.argv
+os.makedirs(out, exist_ok=True)
+N = 250
+ETAS = (0.1, 0.25) if quick else (0.05, 0.1, 0.2, 0.3, 0.4)
+#: run length in mean free times
+FREE_TIMES = 4000 if quick else 30000
+
+
+def measure(eta: float) -> transport.TransportResult:
+    """η and λ of an elastic hard-sphere gas at packing fraction ``eta`` (T = 1)."""
+    state = edmd.State.random(N, 3, packing_fraction=eta, seed=1)
+    tau = float(theory.mean_free_time(eta, 1.0, dim=3))
+    sim = edmd.Simulation(state, transport=True)
+    sim.run(time=30 * tau)  # forget the start
+    log = HelfandLog(Every(time=0.2 * tau))
+    sim.attach(log)
+    sim.run(time=FREE_TIMES * tau)
+    return transport.from_log(log, fit_range=(4 * tau, 12 * tau))
+
+
+rows = []
+print(" eta   viscosity          eta/eta_E        conductivity       lambda/lambda_E")
+for eta in ETAS:
+    r = measure(eta)
+    visc = float(theory.enskog_shear_viscosity(eta, r.temperature))
+    cond = float(theory.enskog_thermal_conductivity(eta, r.temperature))
+    rows.append((eta, r.viscosity / visc, r.viscosity_err / visc,
+                 r.conductivity / cond, r.conductivity_err / cond))
+    print(f"{eta:5.2f}  {r.viscosity:.4f} ± {r.viscosity_err:.4f}  "
+          f"{r.viscosity / visc:.3f} ± {r.viscosity_err / visc:.3f}    "
+          f"{r.conductivity:.4f} ± {r.conductivity_err:.4f}  "
+          f"{r.conductivity / cond:.3f} ± {r.conductivity_err / cond:.3f}")
+
+a = np.array(rows)
+fig, ax = plt.subplots(figsize=(5.2, 3.6), constrained_layout=True)
+ax.errorbar(a[:, 0], a[:, 1], a[:, 2], fmt="o-", capsize=3, label="shear viscosity η/η_E")
+ax.errorbar(a[:, 0], a[:, 3], a[:, 4], fmt="s-", capsize=3,
+            label="thermal conductivity λ/λ_E")
+ax.axhline(1.0, color="k", lw=0.8)
+ax.set_xlabel("packing fraction η")
+ax.set_ylabel("measured / Enskog")
+ax.set_title(f"hard spheres, N = {N}: Einstein–Helfand against Enskog", fontsize=9)
+ax.legend(fontsize=8)
+fig.savefig(os.path.join(out, "transport.png"), dpi=120)
+print(f"wrote {os.path.join(out, 'transport.png')}")
