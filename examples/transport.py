@@ -16,8 +16,9 @@ Chem. Phys. 53, 3813 (1970)): the departures are measured, not tuned away. The f
 about 4 minutes on one core once the engine is compiled; --quick (two densities, shorter runs)
 about 20 s, with errors of 5–10 %.
 
-The fit lags are set in mean free times (4 to 12): the fluxes decorrelate within a few, and
-longer lags only add noise.
+The fit lags are set in mean free times, 10 to 30. The heat flux decorrelates more slowly than
+the stress: at η = 0.05 a fit over 4–12 mean free times gave λ/λ_E = 0.973 ± 0.020 (N = 1000),
+and one over 10–30 gave 1.007 ± 0.042. Longer lags only add noise.
 """
 
 import os
@@ -52,7 +53,7 @@ def measure(eta: float) -> transport.TransportResult:
     log = HelfandLog(Every(time=0.2 * tau))
     sim.attach(log)
     sim.run(time=FREE_TIMES * tau)
-    return transport.from_log(log, fit_range=(4 * tau, 12 * tau))
+    return transport.from_log(log, fit_range=(10 * tau, 30 * tau))
 
 
 rows = []
