@@ -414,8 +414,12 @@ def _two_temperatures(run: Run, figs) -> dict:
 
 def _thermalization(run: Run, figs) -> dict:
     from .analysis import theory
-    from .analysis.thermalization import (A2_SE_COEFFICIENT, DEFAULT_HOLD, a2_criteria,
-                                          thermalization_time)
+    from .analysis.thermalization import (
+        A2_SE_COEFFICIENT,
+        DEFAULT_HOLD,
+        a2_criteria,
+        thermalization_time,
+    )
 
     if not run.elastic:
         raise _Skip("inelastic run: there is no equilibrium to thermalize to")
@@ -546,13 +550,14 @@ def _subbox(run: Run, figs, c_from) -> dict:
            "structure_factor": res.structure_factor,
            "structure_factor_err": res.structure_factor_err,
            "note": "samples are counted as in time order; errors are block jackknife"}
-    ext = None
+    ext, used = None, None
     for kw, note in (({"min_side": 10.0, "max_fraction": 0.3}, "recommended range"),
                      ({"min_side": 0.0, "max_fraction": 0.5},
                       "all sides with f ≤ 0.5 (outside the recommended ℓ ≥ 10σ, f ≤ 0.3)")):
         try:
             ext = extrapolate_compressibility(res, eta=run.eta if run.monodisperse else None,
                                               **kw)
+            used = note
             break
         except EdmdError:
             continue
@@ -560,7 +565,7 @@ def _subbox(run: Run, figs, c_from) -> dict:
         e = ext.to_dict()
         out["extrapolation"] = {k: v for k, v in e.items()
                                 if not isinstance(v, (list, np.ndarray)) or k in ("sides",)}
-        out["extrapolation"]["used"] = note
+        out["extrapolation"]["used"] = used
     else:
         out["extrapolation"] = {"status": "skipped",
                                 "reason": "fewer than two usable sides for the 1/ℓ fit"}
@@ -574,8 +579,7 @@ def _subbox(run: Run, figs, c_from) -> dict:
 
 def _cooling(run: Run, figs) -> dict:
     from .analysis import theory
-    from .analysis.cooling import (cooling_rate_per_collision, haff_fit, haff_theory_t0,
-                                   sonine_a2)
+    from .analysis.cooling import cooling_rate_per_collision, haff_fit, haff_theory_t0, sonine_a2
 
     if run.elastic:
         raise _Skip("elastic run (ε = 1): no cooling")
@@ -672,8 +676,12 @@ def _profiles(run: Run, figs) -> dict:
 
 
 def _structure(run: Run, figs) -> dict:
-    from .analysis.structure import (clusters, contact_value_from_gr, local_density,
-                                     radial_distribution)
+    from .analysis.structure import (
+        clusters,
+        contact_value_from_gr,
+        local_density,
+        radial_distribution,
+    )
     from .movie import draw_snapshot
 
     if run.walled:
@@ -761,6 +769,7 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
     with ``status`` ("ok", "skipped" or "failed") and, unless ok, ``reason``.
     """
     import edmd
+
     from .runner import run_source
 
     run = load_run(run_dir)
@@ -1119,7 +1128,7 @@ def _stale(a: dict, source: dict, run_dir: str) -> str | None:
                 f"is now at {describe_source(source)}")
     if not a.get("options", {}).get("figures", False):
         return "analysis.json was made without figures"
-    for name, paths in a.get("figures", {}).items():
+    for paths in a.get("figures", {}).values():
         for p in paths:
             full = os.path.join(run_dir, p)
             if not os.path.exists(full):

@@ -393,7 +393,7 @@ def figure5(out, summary, max_fraction: float = MAX_FRACTION, seeds=None):
     """
     seeds = _seeds(seeds)
     k = len(seeds)
-    n, box = 60, np.array([20.0, 20.0])
+    box = np.array([20.0, 20.0])
     sides = np.arange(2.0, np.floor(np.sqrt(max_fraction) * box[0] + 1e-9) + 1.0, 1.0)
     runs = [_figure5_run(s, sides, max_fraction) for s in seeds]
     st, t_e, r, rg, ex = (runs[0][q] for q in ("state", "t_e", "r", "rg", "ex"))
@@ -434,7 +434,7 @@ def figure5(out, summary, max_fraction: float = MAX_FRACTION, seeds=None):
     axes[1].set_title("normalised std/mean of the count (= of the number density),\n"
                       "central sub-box", fontsize=8)
     for ax in axes[:2]:
-        sec = ax.secondary_xaxis("top", functions=(lambda l: (l / box[0]) ** 2,
+        sec = ax.secondary_xaxis("top", functions=(lambda side: (side / box[0]) ** 2,
                                                    lambda f: np.sqrt(np.abs(f)) * box[0]))
         sec.set_xlabel("sub-box fraction f = ℓ²/L²", fontsize=8)
     ax = axes[2]

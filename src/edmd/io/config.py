@@ -30,16 +30,28 @@ import re
 import sys
 import textwrap
 import tomllib
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag,
-                      ValidationError, model_validator)
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from ..engine.layout import INDEX
-from ..errors import (MAX_REPORTED_PROBLEMS, ConfigError, ConfigProblem, EdmdError,
-                      InvalidParameterError)
+from ..errors import (
+    MAX_REPORTED_PROBLEMS,
+    ConfigError,
+    ConfigProblem,
+    InvalidParameterError,
+)
 from ..errors import shorten as _shorten
 from ..restitution import TC, Constant, Viscoelastic
 from ..restitution import from_dict as restitution_from_dict
@@ -125,19 +137,12 @@ class BidisperseDiameters(BaseModel):
 
 
 Diameters = Annotated[
-    Union[
-        Annotated[float, Field(gt=0), Tag("[scalar]")],
-        Annotated[UniformDiameters, Tag("[uniform]")],
-        Annotated[BidisperseDiameters, Tag("[bidisperse]")],
-    ],
+    Annotated[float, Field(gt=0), Tag("[scalar]")] | Annotated[UniformDiameters, Tag("[uniform]")] | Annotated[BidisperseDiameters, Tag("[bidisperse]")],
     Discriminator(_tag_by("distribution")),
 ]
 
 Masses = Annotated[
-    Union[
-        Annotated[float, Field(gt=0), Tag("[scalar]")],
-        Annotated[Literal["volume"], Tag("[string]")],
-    ],
+    Annotated[float, Field(gt=0), Tag("[scalar]")] | Annotated[Literal["volume"], Tag("[string]")],
     Discriminator(_tag_by("distribution")),
 ]
 
@@ -156,7 +161,7 @@ class SystemConfig(BaseModel):
                      f"(default {DEFAULT_PACKING_FRACTION} when box is not given; at most "
                      f"{MAX_PACKING[2]} in 2D, {MAX_PACKING[3]} in 3D)"),
         json_schema_extra={"example_value": DEFAULT_PACKING_FRACTION})
-    box: Union[Annotated[float, Field(gt=0)], list[Annotated[float, Field(gt=0)]], None] = Field(
+    box: Annotated[float, Field(gt=0)] | list[Annotated[float, Field(gt=0)]] | None = Field(
         None,
         description=("box side lengths: one number (square/cubic box) or dim numbers; "
                      "instead of packing_fraction"),
@@ -290,12 +295,7 @@ class ViscoelasticModel(BaseModel):
 
 
 Restitution = Annotated[
-    Union[
-        Annotated[float, _checked_by(Constant, "eps"), Tag("[scalar]")],
-        Annotated[ConstantModel, Tag("[constant]")],
-        Annotated[TCModel, Tag("[tc]")],
-        Annotated[ViscoelasticModel, Tag("[viscoelastic]")],
-    ],
+    Annotated[float, _checked_by(Constant, "eps"), Tag("[scalar]")] | Annotated[ConstantModel, Tag("[constant]")] | Annotated[TCModel, Tag("[tc]")] | Annotated[ViscoelasticModel, Tag("[viscoelastic]")],
     Discriminator(_tag_by("model")),
 ]
 
@@ -323,10 +323,7 @@ class AndersenTable(BaseModel):
 
 
 Driving = Annotated[
-    Union[
-        Annotated[WhiteNoiseTable, Tag("[white_noise]")],
-        Annotated[AndersenTable, Tag("[andersen]")],
-    ],
+    Annotated[WhiteNoiseTable, Tag("[white_noise]")] | Annotated[AndersenTable, Tag("[andersen]")],
     Discriminator(_tag_by("kind")),
 ]
 
@@ -387,12 +384,7 @@ def _roughness_tag(v):
 
 
 Roughness = Annotated[
-    Union[
-        Annotated[Literal["smooth"], Tag("[string]")],
-        Annotated[SmoothRoughnessTable, Tag("[rough_smooth]")],
-        Annotated[ConstantRoughnessTable, Tag("[rough_constant]")],
-        Annotated[WaltonTable, Tag("[rough_walton]")],
-    ],
+    Annotated[Literal["smooth"], Tag("[string]")] | Annotated[SmoothRoughnessTable, Tag("[rough_smooth]")] | Annotated[ConstantRoughnessTable, Tag("[rough_constant]")] | Annotated[WaltonTable, Tag("[rough_walton]")],
     Discriminator(_roughness_tag),
 ]
 
@@ -502,13 +494,7 @@ class SinusoidalWallTable(BaseModel):
 
 
 OneWall = Annotated[
-    Union[
-        Annotated[Literal["wall"], Tag("[string]")],
-        Annotated[PlainWall, Tag("[wall]")],
-        Annotated[ThermalWallTable, Tag("[thermal]")],
-        Annotated[SawtoothWallTable, Tag("[sawtooth]")],
-        Annotated[SinusoidalWallTable, Tag("[sinusoidal]")],
-    ],
+    Annotated[Literal["wall"], Tag("[string]")] | Annotated[PlainWall, Tag("[wall]")] | Annotated[ThermalWallTable, Tag("[thermal]")] | Annotated[SawtoothWallTable, Tag("[sawtooth]")] | Annotated[SinusoidalWallTable, Tag("[sinusoidal]")],
     Discriminator(_tag_by("kind")),
 ]
 
@@ -532,14 +518,7 @@ def _axis_tag(v):
 
 
 AxisBoundary = Annotated[
-    Union[
-        Annotated[Literal["periodic", "wall"], Tag("[string]")],
-        Annotated[PlainWall, Tag("[wall]")],
-        Annotated[ThermalWallTable, Tag("[thermal]")],
-        Annotated[SawtoothWallTable, Tag("[sawtooth]")],
-        Annotated[SinusoidalWallTable, Tag("[sinusoidal]")],
-        Annotated[WallPair, Tag("[pair]")],
-    ],
+    Annotated[Literal["periodic", "wall"], Tag("[string]")] | Annotated[PlainWall, Tag("[wall]")] | Annotated[ThermalWallTable, Tag("[thermal]")] | Annotated[SawtoothWallTable, Tag("[sawtooth]")] | Annotated[SinusoidalWallTable, Tag("[sinusoidal]")] | Annotated[WallPair, Tag("[pair]")],
     Discriminator(_axis_tag),
 ]
 
@@ -988,7 +967,7 @@ def _long_number(text: str, source: str, line_base: int | None = 1) -> ConfigErr
     limit = sys.get_int_max_str_digits() if hasattr(sys, "get_int_max_str_digits") else 4300
     line = None
     if line_base is not None:
-        m = re.search(r"[0-9][0-9_]{%d,}" % max(limit - 1, 1), text)
+        m = re.search(rf"[0-9][0-9_]{{{max(limit - 1, 1)},}}", text)
         if m:
             line = text.count("\n", 0, m.start()) + line_base
     return ConfigError([ConfigProblem(
