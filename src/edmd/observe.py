@@ -83,7 +83,7 @@ class Trigger:
     """
 
     unit: str = "time"
-    _owner = None
+    _owner: object = None  # the observer that holds the trigger
 
     _k = None  # index of the next instant; None until bound to a simulation
 
@@ -360,7 +360,7 @@ class ThermoLog(Observer):
         self._rows: list[tuple] = []
         self._columns: list[str] | None = None
         self.species: list[dict] = []
-        self._prev = None
+        self._prev: tuple | None = None  # the previous row (time, collisions, E, virial, walls)
 
     def _setup(self, sim):
         st = sim.state

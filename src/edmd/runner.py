@@ -53,7 +53,7 @@ import numpy as np
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not a POSIX system
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 
 from .errors import InvalidStateError, OutputError, RunUsageError, SimulationError
 from .io import config as _cfg
@@ -606,7 +606,7 @@ class _StopRequest:
 
     def __init__(self, stop_file: str | None = None):
         self.signal: str | None = None
-        self._old = {}
+        self._old: dict = {}
         self._stop_file = stop_file
         self.relayed = False  # stopped through the stop file (by a sweep), not a signal
 

@@ -105,4 +105,4 @@ def read_columns(path) -> dict[str, np.ndarray]:
         if sum(1 for _ in zip(range(2), csv.reader(f))) < 2:
             return {}
     table = read(path)
-    return {name: np.asarray(table[name], dtype=np.float64) for name in table.dtype.names}
+    return {name: np.asarray(table[name], dtype=np.float64) for name in table.dtype.names or ()}

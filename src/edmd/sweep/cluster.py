@@ -26,7 +26,7 @@ from .workspace import DONE_FILE, _write_json
 try:  # sweeps need distributed (the "sweep" extra); the rest of this module does not
     from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
 except ImportError:  # pragma: no cover
-    _WorkerPlugin = object
+    _WorkerPlugin = object  # type: ignore[misc,assignment]
 
 
 class _IgnoreSigint(_WorkerPlugin):

@@ -11,6 +11,7 @@ import os
 import sys
 import time
 import traceback
+from types import ModuleType
 
 import numpy as np
 
@@ -78,7 +79,7 @@ def analyse_run(run_dir: str, band: float = 3.0, hold: float | None = 5.0,
                        haff_T0=_finite(fit.T0))
         except Exception as exc:  # noqa: BLE001 - a failed fit is a NaN, not a failed run
             out["haff_error"] = f"{type(exc).__name__}: {exc}"
-    _an = None
+    _an: ModuleType | None = None
     if use_analyze:
         try:
             from .. import analyze as _an  # optional: the full per-run analysis

@@ -62,7 +62,7 @@ class SweepResult:
         return pd.DataFrame(self.rows)
 
 
-def _warm_numba(runs: list) -> None:
+def _warm_numba(runs: list) -> str | None:
     """Compile (or load from the on-disk cache) the engine once in this process, for every
     dimension and collision model of the sweep, so that workers start from a warm cache.
     Returns the name of a signal that stopped it (then the sweep stops), else None."""
@@ -169,7 +169,9 @@ def run_sweep(sweep_file_or_dict, out_dir, workers: int | None = None, scheduler
     out_dir = os.path.abspath(os.fspath(out_dir))
     ws = _init_workspace(out_dir, sweep)
 
-    todo, skipped, failures = [], [], {}
+    todo: list = []
+    skipped: list = []
+    failures: dict[str, str] = {}
     attempts: dict[str, int] = {}
     for r in sweep.runs:
         m = _read_marker(os.path.join(ws, r.id))
@@ -185,7 +187,8 @@ def run_sweep(sweep_file_or_dict, out_dir, workers: int | None = None, scheduler
             failures[r.id] = marker["error"]
             continue
         todo.append(r)
-    ran, dashboard = [], None
+    ran: list = []
+    dashboard = None
     say(f"edmd sweep: {len(sweep.runs)} runs, {len(skipped)} finished before, "
         f"{len(failures)} invalid, {len(todo)} to run -> {out_dir}")
     with _SweepStop(out_dir, log) as stop:
