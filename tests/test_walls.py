@@ -301,3 +301,34 @@ def test_analysis_of_a_walled_run(tmp_path):
     assert "walls" in a["structure"]["reason"]
     assert a["maxwell_boltzmann"]["status"] == "skipped"
     assert {"profiles", "snapshot"} <= set(a["figures"])
+
+
+@pytest.mark.parametrize("dim,eta", [(2, 0.3), (3, 0.2)])
+def test_wall_pressure_is_the_bulk_equation_of_state(dim, eta):
+    """Between elastic walls the momentum the walls take up per time and area is the bulk
+    pressure n T Z(η) of the fluid in the middle of the box (Henderson in 2D, Carnahan–
+    Starling in 3D; the walls' layering makes the bulk density differ from the mean, so it is
+    measured). Measured: 2D η = 0.3 ratio 1.0005 ± 0.0093; 3D η = 0.2 1.0019 ± 0.0015."""
+    from edmd.analysis import theory
+
+    n = 2000
+    side = (n * (math.pi / 4 if dim == 2 else math.pi / 6) / eta) ** (1 / dim)
+    box = [2.0 * side] + [side / 2.0 ** (1 / (dim - 1))] * (dim - 1)  # long across the walls
+    sim = edmd.Simulation(edmd.State.random(n, dim, box=box, seed=3, walls="x"),
+                          boundaries={"x": edmd.Wall()})
+    sim.run(collisions=20 * n)
+    area = float(np.prod(box[1:]))
+    pressures, densities = [], []
+    for _ in range(20):
+        j0, t0 = sim.wall_impulse[0].copy(), sim.time
+        for _ in range(10):
+            sim.run(time=2.0)
+            middle = np.abs(sim.state.positions[:, 0] - box[0] / 2) < box[0] / 4
+            densities.append(middle.sum() / (box[0] / 2 * area))
+        pressures.append((sim.wall_impulse[0] - j0).mean() / ((sim.time - t0) * area))
+    p, p_err = np.mean(pressures), np.std(pressures, ddof=1) / math.sqrt(len(pressures))
+    bulk = float(np.mean(densities))
+    eos = bulk * sim.state.temperature * theory.compressibility_factor(
+        theory.packing_fraction(bulk, 1.0, dim), dim)
+    assert abs(p - eos) < 4 * p_err + 0.005 * eos, (p, p_err, eos)
+    assert p_err < 0.02 * eos
