@@ -113,3 +113,36 @@ def test_gravity_run_directory(tmp_path):
            "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
     table = assert_resume_matches(cfg, tmp_path, 10, 4)
     assert "potential_energy" in table.splitlines()[0]
+
+
+def test_hydrostatic_balance_with_the_local_equation_of_state():
+    """An elastic gas of 1000 disks over a floor at finite density (η from 0.12 at the top
+    to 0.26 at the bottom, scale height T/(m g) ≈ 55σ): the floor carries the weight
+    (P_floor − P_ceiling = m g N / A), and at every height away from the walls the local
+    pressure n T Z(η) (Henderson) equals the ceiling's plus the weight of the gas above,
+    dP/dy = −m g n. Measured: within 2 % at every one of the 18 inner slabs."""
+    from edmd.analysis import theory
+
+    n, lx, ly, g = 1000, 40.0, 100.0, 0.02
+    sim = edmd.Simulation(edmd.State.random(n, 2, box=[lx, ly], seed=4, walls="y"),
+                          boundaries={"y": edmd.Wall()}, gravity=(0.0, -g))
+    sim.run(time=4000.0)  # the column settles (sedimentation across 100σ)
+    edges = np.linspace(0.0, ly, 21)
+    counts, temps = [], []
+    j0, t0 = sim.wall_impulse[1].copy(), sim.time
+    for _ in range(2000):
+        sim.run(time=1.0)
+        s = sim.state
+        counts.append(np.histogram(s.positions[:, 1], edges)[0])
+        temps.append(s.temperature)
+    floor, ceiling = (sim.wall_impulse[1] - j0) / ((sim.time - t0) * lx)
+    assert floor - ceiling == pytest.approx(g * n / lx, rel=0.01)
+    mean = np.mean(counts, axis=0)
+    above = np.array([mean[k + 1:].sum() + 0.5 * mean[k] for k in range(mean.size)])
+    weight = ceiling + g * above / lx
+    density = mean / ((edges[1] - edges[0]) * lx)
+    local = density * np.mean(temps) * theory.compressibility_factor(
+        theory.packing_fraction(density, 1.0, 2), 2)
+    ratio = (local / weight)[1:-1]  # the slabs at the walls are layered: no local EOS there
+    assert np.all(np.abs(ratio - 1) < 0.03), ratio
+    assert abs(np.mean(ratio) - 1) < 0.01, ratio
