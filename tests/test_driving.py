@@ -101,7 +101,13 @@ def test_driven_run_directory_resumes_exactly(tmp_path):
            "model": {"restitution": 0.9,
                      "driving": {"kind": "white_noise", "strength": 0.5, "rate": 10.0}},
            "record": {"thermo_every": 1.0, "snapshot_every": 5.0}}
-    assert_resume_matches(cfg, tmp_path, 10, 4)
+    table = assert_resume_matches(cfg, tmp_path, 10, 4)
+    assert table.splitlines()[0].split(",")[-1] == "kick_work"
+    # the energy books of the driven run: kicks in, collisions out, the difference kept
+    from edmd.analyze import analyze_directory
+
+    a = analyze_directory(str(tmp_path / "whole"), figures=False)
+    assert a["energy"]["status"] == "ok" and a["energy"]["books_max_relative"] < 1e-9
 
 
 # ---------------------------------------------------------------- the Andersen thermostat

@@ -109,3 +109,19 @@ def test_a_smooth_thermo_log_has_no_spin_columns():
     sim.attach(log)
     sim.run(collisions=60)
     assert ",".join(log.columns) == PLAIN_2D
+
+
+def test_append_refuses_a_file_with_other_columns(tmp_path):
+    """A run continued by an edmd that writes other columns (e.g. a driven run of an older
+    version, before kick_work) must not mix two tables in one file."""
+    from edmd.errors import OutputError
+
+    path = tmp_path / "thermo.csv"
+    old = thermo.columns(1, 2)
+    thermo.write(path, old, [[0.0, 0, 0.0, 1.0] + [0.0] * (len(old) - 4)])
+    new = thermo.columns(1, 2, driven=True)
+    assert new[-1] == "kick_work" and new[:-1] == old
+    with pytest.raises(OutputError, match="another edmd version"):
+        thermo.append(path, [[1.0, 1, 0.0, 1.0] + [0.0] * (len(new) - 4)], new)
+    thermo.append(path, [[1.0, 1, 0.0, 1.0] + [0.0] * (len(old) - 4)], old)
+    assert len(thermo.read(path)) == 2

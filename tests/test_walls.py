@@ -300,7 +300,9 @@ def test_analysis_of_a_walled_run(tmp_path):
     assert a["cooling"]["status"] == "skipped" and a["structure"]["status"] == "skipped"
     assert "walls" in a["structure"]["reason"]
     assert a["maxwell_boltzmann"]["status"] == "skipped"
-    assert {"profiles", "snapshot"} <= set(a["figures"])
+    # the energy books: the walls' work minus the dissipation is the change of the energy
+    assert a["energy"]["status"] == "ok" and a["energy"]["books_max_relative"] < 1e-9
+    assert {"profiles", "snapshot", "energy"} <= set(a["figures"])
 
 
 @pytest.mark.parametrize("dim,eta", [(2, 0.3), (3, 0.2)])

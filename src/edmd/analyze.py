@@ -675,6 +675,51 @@ def _profiles(run: Run, figs) -> dict:
                                    "temperature_err")}}
 
 
+def _energy(run: Run, figs) -> dict:
+    """The energy books of a run that walls or driving keep out of equilibrium: what walls and
+    kicks put in, what collisions dissipated, and the change of the energy (kinetic plus
+    potential), which must be their difference at every row of the thermo table."""
+    if run.conservative:
+        raise _Skip("nothing injects energy: no thermal or moving walls, no driving")
+    th = run.thermo
+    names = th.dtype.names
+    c = np.asarray(th["collisions_per_particle"], float)
+    energy = np.asarray(th["kinetic_energy"], float)
+    if "potential_energy" in names:
+        energy = energy + np.asarray(th["potential_energy"], float)
+    zero = np.zeros_like(c)
+    walls = np.asarray(th["wall_work"], float) if "wall_work" in names else zero
+    kicks = np.asarray(th["kick_work"], float) if "kick_work" in names else zero
+    if run.driving is not None and "kick_work" not in names:
+        raise _Skip("thermo.csv has no kick_work column (written by an older edmd)")
+    dissipated = np.asarray(th["dissipated_energy"], float)
+    change = energy - energy[0]
+    books = change - (walls - walls[0] + kicks - kicks[0] - (dissipated - dissipated[0]))
+    scale = max(float(np.max(np.abs(walls + kicks))), float(np.max(np.abs(dissipated))),
+                float(np.max(np.abs(energy))), 1e-300)
+    half = c >= 0.5 * c[-1]
+    span = float(c[half][-1] - c[half][0]) if half.sum() > 1 else math.nan
+    rate = {name: float((x[half][-1] - x[half][0]) / span) if span > 0 else math.nan
+            for name, x in (("injected", walls + kicks), ("dissipated", dissipated))}
+    if figs is not None:
+        fig, ax = _fig(1, 1, (6.0, 3.8))
+        a = ax[0, 0]
+        a.plot(c, walls - walls[0], label="put in by the walls")
+        if run.driving is not None:
+            a.plot(c, kicks - kicks[0], label="put in by the kicks")
+        a.plot(c, dissipated - dissipated[0], label="dissipated in collisions")
+        a.plot(c, change, "k--", lw=1, label="change of the energy")
+        a.set_xlabel("collisions per particle c")
+        a.set_ylabel("energy (true units)")
+        a.legend(fontsize=8)
+        figs.save(fig, "energy")
+    return {"books_max_relative": float(np.max(np.abs(books)) / scale),
+            "injected_per_collision_per_particle_second_half": rate["injected"],
+            "dissipated_per_collision_per_particle_second_half": rate["dissipated"],
+            "steady_ratio": (rate["injected"] / rate["dissipated"]
+                             if rate["dissipated"] else math.nan)}
+
+
 def _structure(run: Run, figs) -> dict:
     from .analysis.structure import (
         clusters,
@@ -765,7 +810,8 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
     Returns the analysis dict (as written): ``run`` (n, dim, η, model, elastic), ``figures``
     (name → paths relative to ``run_dir``), and one entry per analysis — ``thermo``,
     ``thermalization``, ``maxwell_boltzmann``, ``subbox``, ``cooling``, ``two_temperatures``
-    (rough runs), ``profiles`` (runs with walls), ``structure`` — each
+    (rough runs), ``profiles`` (runs with walls), ``energy`` (runs that walls or driving
+    keep out of equilibrium), ``structure`` — each
     with ``status`` ("ok", "skipped" or "failed") and, unless ok, ``reason``.
     """
     import edmd
@@ -785,6 +831,7 @@ def analyze_directory(run_dir, *, figures: bool = True, svg: bool = False,
     _attempt(res, "cooling", _cooling, run, figs)
     _attempt(res, "two_temperatures", _two_temperatures, run, figs)
     _attempt(res, "profiles", _profiles, run, figs)
+    _attempt(res, "energy", _energy, run, figs)
     _attempt(res, "structure", _structure, run, figs)
     out = {"edmd_version": edmd.__version__, "run_dir": os.path.abspath(run.dir),
            "source": source, "options": {"figures": bool(figures), "svg": bool(svg)},
@@ -872,6 +919,10 @@ FIGURE_CAPTIONS = {
                         "and the Maxwellian homogeneous-cooling value (dashed, if it applies). "
                         "Look for the ratio settling on a plateau while both temperatures "
                         "fall alike.",
+    "energy": "Energy put in by the walls (and the kicks of a driven gas), energy dissipated in "
+              "collisions, and the change of the energy (kinetic plus potential; dashed) against "
+              "collisions per particle. The dashed line is the difference of the other two at "
+              "every point; in a steady state the input and the dissipation grow at one rate.",
     "profiles": "Number density (left axis) and temperature (right axis) in 20 slabs along the "
                 "walled axis, averaged over the second half of the frames, errors over blocks "
                 "of frames. Look for the depleted layers at the walls and for the temperature "
@@ -1029,6 +1080,15 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
         sections.append(Section(f"Profiles along {pr['axis']}", [
             f"{pr['frames']} frames; walls {json.dumps(run.boundaries)}."],
             figs("profiles", "snapshot"), captions=caps("profiles", "snapshot")))
+    en = a.get("energy", {})
+    if en.get("status") == "ok":
+        rows = [["largest |books| (change − put in + dissipated), relative",
+                 f"{en['books_max_relative']:.2g}"],
+                ["put in / dissipated over the second half", f"{en['steady_ratio']:.4g}"]]
+        sections.append(Section("Energy books", [
+            "What the walls and the driving put in, what collisions dissipated, and the change "
+            "of the energy; in a steady state the first two balance."], figs("energy"),
+            {"columns": ["quantity", "value"], "rows": rows}, captions=caps("energy")))
     s = a.get("structure", {})
     if s.get("status") == "ok":
         rows = [["g(r) peak", f"r = {s['rdf']['peak_r']:.3g}, g = {s['rdf']['peak_g']:.3g}"]]
@@ -1066,7 +1126,7 @@ def report_directory(run_dir, out=None, *, reanalyze: bool = False, movie: bool 
         sections.append(Section("Movie", txt, videos=[gif] if have == source else []))
     skipped = [[k, a[k].get("status"), a[k].get("reason", "")] for k in
                ("thermalization", "maxwell_boltzmann", "subbox", "cooling",
-                "two_temperatures", "profiles", "structure")
+                "two_temperatures", "profiles", "energy", "structure")
                if isinstance(a.get(k), dict) and a[k].get("status") != "ok"]
     if skipped:
         sections.append(Section("Analyses not run", [],

@@ -342,6 +342,8 @@ class ThermoLog(Observer):
       per time and area, ΔJ / (Δt A), A = V / L_k; and ``wall_work``: the kinetic energy all
       walls have put in since the start (negative: taken out);
     - with gravity, ``potential_energy``: −Σ m g·r;
+    - with driving (``Simulation(driving=...)``), ``kick_work``: the kinetic energy the kicks
+      or the bath have put in since the start;
     - with rough, spinning particles (``Simulation(roughness=...)``), last:
       ``T_translational`` (T_tr, the same value as ``temperature``), ``T_rotational``
       (T_rot = Σ I ω² / (f N), f = 1 rotational degree of freedom per disk in 2D, 3 per sphere
@@ -378,10 +380,11 @@ class ThermoLog(Observer):
         self._walled = sim.boundaries.axes(self._dim)
         self._gravity = bool(np.any(sim.gravity))
         self._rough = sim.roughness.rough
+        self._driven = sim.driving is not None
         # the moments of inertia never change during a run: read them once
         self._inertia = sim.moments_of_inertia if self._rough else None
         self._columns = _thermo.columns(len(uniq), self._dim, self._walled, self._gravity,
-                                        self._rough)
+                                        self._rough, self._driven)
 
     def state_dict(self) -> dict:
         """What a resumed run needs to continue the log exactly: the previous sample (time,
@@ -437,6 +440,8 @@ class ThermoLog(Observer):
         walls = (*map(float, on_walls), float(sim.wall_work.sum())) if self._walled else ()
         if self._gravity:
             walls = (*walls, sim.potential_energy)
+        if self._driven:
+            walls = (*walls, sim.kick_work)
         spins = self._spin_columns(sim, temp) if self._rough else ()
         self._rows.append((time, coll, 2.0 * coll / n, temp, *map(float, t_species), ke,
                            pressure, z, a2, sim.dissipated_energy, *map(float, p), rate, *walls,

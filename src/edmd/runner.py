@@ -526,7 +526,7 @@ class _Recorders:
             if not os.path.exists(self.thermo_path) or self.thermo_rows == 0:
                 _thermo.write(self.thermo_path, self.thermo.columns, new)
             else:
-                _thermo.append(self.thermo_path, new)
+                _thermo.append(self.thermo_path, new, self.thermo.columns)
             self.thermo_written += n_new
             self.thermo_rows += n_new
         if self.subbox is not None:

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from ..errors import InvalidParameterError
+from ..errors import InvalidParameterError, OutputError
 
 __all__ = ["HEAD", "TAIL", "ROUGH", "INTEGER_COLUMNS", "columns", "dtype", "format_cell", "write",
            "append", "read", "read_columns"]
@@ -34,12 +34,13 @@ _AXES = "xyz"
 
 
 def columns(n_species: int, dim: int, walled_axes: Sequence[int] = (),
-            gravity: bool = False, rough: bool = False) -> list[str]:
+            gravity: bool = False, rough: bool = False, driven: bool = False) -> list[str]:
     """The column names, in order, of a table of ``n_species`` species in ``dim`` dimensions.
 
     ``walled_axes``: the indices (0 = x, ...) of the axes bounded by walls, each adding a
     ``wall_pressure_<axis>_lower`` and ``_upper`` column, and one ``wall_work`` column after
-    them; ``gravity`` adds ``potential_energy``; ``rough`` (spinning particles) adds the
+    them; ``gravity`` adds ``potential_energy``; ``driven`` (random kicks or a heat bath) adds
+    ``kick_work``; ``rough`` (spinning particles) adds the
     :data:`ROUGH` columns at the end, so the columns of a smooth table never change.
     :class:`edmd.observe.ThermoLog` documents what each column means.
     """
@@ -47,7 +48,7 @@ def columns(n_species: int, dim: int, walled_axes: Sequence[int] = (),
     return (list(HEAD) + [f"temperature_{s}" for s in range(n_species)] + list(TAIL)
             + [f"momentum_{c}" for c in _AXES[:dim]] + ["collision_rate"] + walls
             + (["wall_work"] if walls else []) + (["potential_energy"] if gravity else [])
-            + (list(ROUGH) if rough else []))
+            + (["kick_work"] if driven else []) + (list(ROUGH) if rough else []))
 
 
 def dtype(names: Sequence[str]) -> np.dtype:
@@ -76,9 +77,20 @@ def write(path, names: Sequence[str], rows: Iterable[Iterable]) -> None:
         _write_rows(f, rows)
 
 
-def append(path, rows: Iterable[Iterable]) -> None:
-    """Append ``rows`` to a file :func:`write` started (their columns must be its columns)."""
-    with open(os.fspath(path), "a", newline="", encoding="utf-8") as f:
+def append(path, rows: Iterable[Iterable], columns: Sequence[str] | None = None) -> None:
+    """Append ``rows`` to a file :func:`write` started; their columns must be its columns,
+    which ``columns`` (if given) checks against the file's header first: a run continued by
+    an edmd that writes other columns gets an OutputError instead of a mixed table."""
+    path = os.fspath(path)
+    if columns is not None:
+        with open(path, newline="", encoding="utf-8") as f:
+            header = next(csv.reader(f), [])
+        if list(header) != list(columns):
+            raise OutputError(
+                f"{path} has the columns {header}, but this run writes {list(columns)} "
+                "(the file was written by another edmd version?): continue the run with the "
+                "version that started it, or start a new run directory")
+    with open(path, "a", newline="", encoding="utf-8") as f:
         _write_rows(f, rows)
 
 
