@@ -83,6 +83,11 @@ class TwoTemperatures(Result):
     snapshots: int
     theory_ratio: float | None = None
     a11: float = math.nan
+    #: per species (particles of one mass and one moment of inertia, in the order of
+    #: ``species_masses``): T_tr and T_rot averaged over the snapshots; None for one species
+    species_masses: np.ndarray | None = None
+    T_tr_species: np.ndarray | None = None
+    T_rot_species: np.ndarray | None = None
 
     def plot(self, ax=None):
         ax = self._axes(ax)
@@ -118,9 +123,22 @@ def two_temperatures(velocities, angular_velocities, masses, inertia,
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = t_rot / t_tr
     (T_tr, T_tr_err), (T_rot, T_rot_err), (r, r_err) = map(_mean_err, (t_tr, t_rot, ratio))
+    # species: one per distinct (mass, moment of inertia); the centre of mass is the mixture's
+    kinds, label = np.unique(np.stack([m, inertia], axis=1), axis=0, return_inverse=True)
+    label = label.reshape(-1)
+    per_species = {}
+    if kinds.shape[0] > 1:
+        counts = np.bincount(label)
+        per_species = {
+            "species_masses": kinds[:, 0],
+            "T_tr_species": np.array([tr2[:, label == k].sum(axis=1).mean() / (d * counts[k])
+                                      for k in range(kinds.shape[0])]),
+            "T_rot_species": np.array([rot2[:, label == k].sum(axis=1).mean() / (f * counts[k])
+                                       for k in range(kinds.shape[0])])}
     return TwoTemperatures(T_tr=T_tr, T_tr_err=T_tr_err, T_rot=T_rot, T_rot_err=T_rot_err,
                            ratio=r, ratio_err=r_err, a2_tr=_a2(tr2, d), a2_rot=_a2(rot2, f),
-                           snapshots=s, theory_ratio=theory_ratio, a11=_a11(tr2, rot2))
+                           snapshots=s, theory_ratio=theory_ratio, a11=_a11(tr2, rot2),
+                           **per_species)
 
 
 @dataclasses.dataclass
