@@ -78,14 +78,26 @@ def test_anatomy_quick_smoke_runs():
     assert len(rows) == 2 and all(float(r[-1]) > 0 and float(r[-2]) > 0 for r in rows), p.stdout
 
 
+def _run_example(name, out):
+    """examples/<name> in its quick mode, writing into ``out``: its stdout (it must succeed)."""
+    script = SCRIPT.parents[1] / "examples" / name
+    p = subprocess.run([sys.executable, str(script), str(out), "--quick"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return p.stdout
+
+
+def _rows(stdout, first):
+    """The whitespace-split lines of ``stdout`` whose first field is one of ``first``."""
+    return [line.split() for line in stdout.splitlines() if line.split()[:1] in
+            [[f] for f in first]]
+
+
 def test_driven_example_runs(tmp_path):
     """examples/driven.py (walls, gravity, white noise) runs end to end in its quick mode and
     writes its three figures."""
-    script = SCRIPT.parents[1] / "examples" / "driven.py"
-    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
-    assert "white noise" in p.stdout and "vibrated bed" in p.stdout
+    out = _run_example("driven.py", tmp_path)
+    assert "white noise" in out and "vibrated bed" in out
     for name in ("walls_profiles.png", "vibrated_bed.png", "white_noise.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 
@@ -93,28 +105,20 @@ def test_driven_example_runs(tmp_path):
 def test_rough_example_runs(tmp_path):
     """examples/rough.py (the two-temperature cooling state of rough disks) runs end to end in
     its quick mode, writes its figure, and its ratios come out near the theory."""
-    script = SCRIPT.parents[1] / "examples" / "rough.py"
-    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
+    out = _run_example("rough.py", tmp_path)
     assert (tmp_path / "rough_hcs.png").stat().st_size > 10_000
-    rows = [line.split() for line in p.stdout.splitlines()
-            if line.split()[:1] in (["-0.5"], ["0.0"], ["0.5"], ["1.0"])]
-    assert len(rows) == 4, p.stdout
+    rows = _rows(out, ("-0.5", "0.0", "0.5", "1.0"))
+    assert len(rows) == 4, out
     for row in rows:  # "β  ratio ± err  theory  deviation % ..."
-        assert abs(float(row[1]) / float(row[4]) - 1) < 0.15, p.stdout
+        assert abs(float(row[1]) / float(row[4]) - 1) < 0.15, out
 
 
 def test_transport_example_runs(tmp_path):
     """examples/transport.py (viscosity and conductivity against Enskog) runs end to end in its
     quick mode, writes its figure, and lands near Enskog at the low densities it runs."""
-    script = SCRIPT.parents[1] / "examples" / "transport.py"
-    p = subprocess.run([sys.executable, str(script), str(tmp_path), "--quick"],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
+    out = _run_example("transport.py", tmp_path)
     assert (tmp_path / "transport.png").stat().st_size > 10_000
-    rows = [line.split() for line in p.stdout.splitlines()
-            if line.split()[:1] in (["0.10"], ["0.25"])]
-    assert len(rows) == 2, p.stdout
+    rows = _rows(out, ("0.10", "0.25"))
+    assert len(rows) == 2, out
     for row in rows:  # "eta  visc ± err  ratio ± err  cond ± err  ratio ± err"
-        assert abs(float(row[4]) - 1) < 0.25 and abs(float(row[10]) - 1) < 0.25, p.stdout
+        assert abs(float(row[4]) - 1) < 0.25 and abs(float(row[10]) - 1) < 0.25, out

@@ -63,12 +63,10 @@ from .engine.wall_kinds import (
     KIND_SINUSOIDAL,
     KIND_THERMAL,
     KIND_WALL,
+    N_WALL_PARAMS,
 )
 from .errors import InvalidParameterError, from_tagged_dict
 from .errors import positive_finite as _positive
-
-#: parameters per lowered wall (the columns of the engine's ``Walls.params``)
-N_WALL_PARAMS = 4
 
 AXES = ("x", "y", "z")
 

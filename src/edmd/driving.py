@@ -27,12 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# the first entry of the lowered array: the compiled kick rule's codes
+from .engine.drive import KIND_ANDERSEN, KIND_WHITE_NOISE
 from .errors import from_tagged_dict
 from .errors import positive_finite as _positive
-
-#: Codes shared with the compiled kick rule (``engine/drive.py``, checked by a test).
-KIND_WHITE_NOISE = 1
-KIND_ANDERSEN = 2
 
 
 class DrivingModel:

@@ -681,12 +681,13 @@ class HelfandLog(Observer):
 
     def record(self, sim):
         h = sim.helfand
-        state = sim.state
-        self.volume = float(np.prod(state.box))
-        self.n = state.n
+        if not self.n:  # the box and N never change during a run
+            self.volume = float(np.prod(sim.state.box))
+            self.n = sim.n
         self._stress.append(h.stress)
         self._heat.append(h.heat)
-        self._temperature.append(state.temperature)
+        # the State's temperature without copying the whole state at every sample
+        self._temperature.append(sim.translational_temperature)
 
     @property
     def stress(self) -> np.ndarray:

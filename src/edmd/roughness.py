@@ -25,13 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# the first entry of the lowered array: the compiled collision rule's codes
+from .engine.collide import ROUGH_CONSTANT as KIND_CONSTANT
+from .engine.collide import ROUGH_SMOOTH as KIND_SMOOTH
+from .engine.collide import ROUGH_WALTON as KIND_WALTON
 from .errors import InvalidParameterError, from_tagged_dict
-
-#: Codes shared with the compiled collision rule (``engine/collide.py``): the first entry of
-#: the lowered array.
-KIND_SMOOTH = 0
-KIND_CONSTANT = 1
-KIND_WALTON = 2
 
 #: Default shape factor q of I = q m (σ/2)², per dimension: uniform disks and spheres.
 DEFAULT_INERTIA = {2: 0.5, 3: 0.4}

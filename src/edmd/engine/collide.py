@@ -15,8 +15,9 @@ import numpy as np
 from .jit import kernel
 from .layout import D, V, X
 
-# Same codes and coefficients as edmd.restitution (kept literal: compiled code cannot import
-# Python globals safely into a cache, and a test checks they agree).
+# The codes and coefficients of the restitution and roughness models, defined here once:
+# compiled code reads module-level numbers as constants, and edmd.restitution and
+# edmd.roughness import them to lower themselves.
 KIND_CONSTANT = 0
 KIND_TC = 1
 KIND_VISCOELASTIC = 2

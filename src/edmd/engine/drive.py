@@ -29,7 +29,7 @@ from .layout import V
 from .state import ENERGY, SCALE
 from .walls import gaussian, uniform
 
-# Same codes as edmd.driving (kept literal; a test checks them).
+# The driving kinds, defined here once (edmd.driving lowers its models to them).
 KIND_WHITE_NOISE = 1
 KIND_ANDERSEN = 2
 

@@ -37,7 +37,7 @@ from .jit import kernel
 from .layout import INDEX, WIDTH, aligned_copy, aligned_zeros
 from .queue import QOFF, buckets_for
 from .transport import LENGTH as FLUX_LENGTH
-from .wall_kinds import KIND_SINUSOIDAL
+from .wall_kinds import KIND_SINUSOIDAL, N_WALL_PARAMS
 
 REALS = ("t_now", "base", "scale", "true_now", "virial", "dissipated", "energy", "mass", "dmin")
 COUNTS = ("collisions", "events", "crossings", "stale", "bad_i", "bad_j", "rescales", "rebases",
@@ -49,8 +49,8 @@ T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(len
  REBUILDS) = range(len(COUNTS))
 
 
-#: parameters per wall (edmd.boundary.N_WALL_PARAMS; a test checks they agree)
-WALL_PARAMS = 4
+#: parameters per wall (``engine/wall_kinds.py``)
+WALL_PARAMS = N_WALL_PARAMS
 
 
 class Particles(NamedTuple):

@@ -8,3 +8,6 @@ KIND_WALL = 1
 KIND_THERMAL = 2
 KIND_SAWTOOTH = 3
 KIND_SINUSOIDAL = 4
+
+#: parameters per lowered wall: the columns of the engine's ``Walls.params``
+N_WALL_PARAMS = 4

@@ -231,23 +231,38 @@ def _checked_by(model, parameter: str) -> AfterValidator:
     return AfterValidator(check)
 
 
-class ConstantModel(BaseModel):
-    """A constant coefficient of restitution."""
+class _RestitutionTable(BaseModel):
+    """A ``[model] restitution`` table: it builds the :mod:`edmd.restitution` model it names
+    from its keys (the model checks their values)."""
 
     model_config = _STRICT
+
+    def to_model(self):
+        """The :mod:`edmd.restitution` model of this table."""
+        return restitution_from_dict(self.model_dump())
+
+
+class _RoughnessTable(BaseModel):
+    """A ``[model] roughness`` table: it builds the :mod:`edmd.roughness` model it names."""
+
+    model_config = _STRICT
+
+    def to_model(self):
+        """The :mod:`edmd.roughness` model of this table."""
+        return roughness_from_dict(self.model_dump())
+
+
+class ConstantModel(_RestitutionTable):
+    """A constant coefficient of restitution."""
+
     model: Literal["constant"]
     eps: Annotated[float, _checked_by(Constant, "eps")] = Field(
         1.0, description="coefficient of restitution in [0, 1]")
 
-    def to_model(self):
-        """The :class:`edmd.restitution.Constant` of this table."""
-        return restitution_from_dict(self.model_dump())
 
-
-class TCModel(BaseModel):
+class TCModel(_RestitutionTable):
     """The TC model (Luding & McNamara 1998)."""
 
-    model_config = _STRICT
     model: Literal["tc"]
     eps: Annotated[float, _checked_by(TC, "eps")] = Field(
         description="coefficient of restitution in [0, 1]")
@@ -255,15 +270,10 @@ class TCModel(BaseModel):
         description="contact duration (>= 0): a collision is elastic when either partner "
                     "collided less than tc ago")
 
-    def to_model(self):
-        """The :class:`edmd.restitution.TC` of this table."""
-        return restitution_from_dict(self.model_dump())
 
-
-class ViscoelasticModel(BaseModel):
+class ViscoelasticModel(_RestitutionTable):
     """Viscoelastic particles (Brilliantov et al. 1996): ε falls with impact speed."""
 
-    model_config = _STRICT
     model: Literal["viscoelastic"]
     beta: Annotated[float, _checked_by(Viscoelastic, "beta")] | None = Field(
         None, description="damping constant β >= 0, (time/length)^(1/5)")
@@ -331,21 +341,15 @@ Driving = Annotated[
 # The roughness tables, like the restitution tables, are checked by building their
 # edmd.roughness model with each value. Their union tags carry a "rough_" prefix: "[constant]"
 # already names the constant restitution table.
-class SmoothRoughnessTable(BaseModel):
+class SmoothRoughnessTable(_RoughnessTable):
     """Smooth particles: no spins (the default)."""
 
-    model_config = _STRICT
     kind: Literal["smooth"]
 
-    def to_model(self):
-        """The :class:`edmd.roughness.Smooth` of this table."""
-        return roughness_from_dict(self.model_dump())
 
-
-class ConstantRoughnessTable(BaseModel):
+class ConstantRoughnessTable(_RoughnessTable):
     """A constant coefficient of tangential restitution (edmd.ConstantRoughness)."""
 
-    model_config = _STRICT
     kind: Literal["constant"]
     beta: Annotated[float, _checked_by(ConstantRoughness, "beta")] = Field(
         description="tangential restitution β in [-1, 1] (-1 smooth, 0 the contact's tangential "
@@ -354,16 +358,11 @@ class ConstantRoughnessTable(BaseModel):
         None, description="q of the moment of inertia I = q m (σ/2)² (default 1/2 in 2D, a "
                           "uniform disk; 2/5 in 3D, a uniform sphere)")
 
-    def to_model(self):
-        """The :class:`edmd.roughness.ConstantRoughness` of this table."""
-        return roughness_from_dict(self.model_dump())
 
-
-class WaltonTable(BaseModel):
+class WaltonTable(_RoughnessTable):
     """Coulomb friction after Walton & Braun (edmd.Walton): sliding contacts for grazing
     impacts, tangential restitution beta for sticking ones."""
 
-    model_config = _STRICT
     kind: Literal["walton"]
     friction: Annotated[float, _checked_by(Walton, "friction")] = Field(
         description="friction coefficient μ >= 0 (0 = smooth)")
@@ -371,10 +370,6 @@ class WaltonTable(BaseModel):
         1.0, description="tangential restitution β0 in [-1, 1] of sticking contacts")
     inertia: Annotated[float, _checked_by(ConstantRoughness, "inertia")] | None = Field(
         None, description="q of I = q m (σ/2)² (default 1/2 in 2D, 2/5 in 3D)")
-
-    def to_model(self):
-        """The :class:`edmd.roughness.Walton` of this table."""
-        return roughness_from_dict(self.model_dump())
 
 
 def _roughness_tag(v):
