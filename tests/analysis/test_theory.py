@@ -508,6 +508,49 @@ def test_enskog_is_the_d_dimensional_first_sonine_form(dim, eta):
         assert value == pytest.approx(form, rel=2e-4)
 
 
+def test_self_diffusion_by_hand():
+    # spheres: D_E = (3/(8 n σ² χ)) √(T/(π m)) (Speedy's D₀ over χ); at n σ³ = 0.5 that is 0.1959,
+    # 21 % below Lue's simulated 0.247 (the correlated-collision enhancement)
+    eta = math.pi / 12
+    chi = (1 - eta / 2) / (1 - eta) ** 3
+    d_e = 3 / (8 * 0.5 * chi) / math.sqrt(math.pi)
+    assert th.enskog_self_diffusion(eta) == pytest.approx(d_e, rel=1e-12)
+    assert round(d_e, 4) == 0.1959
+    # disks: (1/(2 n σ χ)) √(T/(π m)), Henderson's χ
+    n = 4 * 0.1 / math.pi
+    chi = (1 - 0.7 / 16) / 0.81
+    assert th.enskog_self_diffusion(0.1, dim=2) == pytest.approx(
+        1 / (2 * n * chi * math.sqrt(math.pi)), rel=1e-12
+    )
+    # units √(T/m) σ
+    assert th.enskog_self_diffusion(0.2, 4.0, 9.0, 2.0, dim=3) == pytest.approx(
+        th.enskog_self_diffusion(0.2, dim=3) * (2 / 3) * 2
+    )
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hcs_self_diffusion_is_the_current_balance(dim):
+    """D = (T/m)/(ν_D − ζ/2) with ν_D = ((1 + ε)/2) 2ω/d and ζ = ω · (cooling per collision),
+    assembled from the module's own collision frequency and Haff rate; elastic at ε = 1."""
+    eta, T = 0.2, 1.7
+    w = th.enskog_collision_frequency(eta, T, dim=dim)
+    for eps in (1.0, 0.9, 0.5):
+        nu = (1 + eps) / 2 * 2 * w / dim
+        zeta = w * th.haff_cooling_rate_per_collision(eps, dim)
+        expected = T / (nu - zeta / 2)
+        assert th.hcs_self_diffusion(eps, eta, T, dim=dim) == pytest.approx(expected, rel=1e-12)
+    assert th.hcs_self_diffusion(1.0, eta, T, dim=dim) == pytest.approx(
+        th.enskog_self_diffusion(eta, T, dim=dim), rel=1e-12
+    )
+    # the mean-squared displacement per collision per particle, 2 d D/ω, is T-free
+    for T2 in (0.01, 1.0, 30.0):
+        per = 2 * dim * th.hcs_self_diffusion(0.8, eta, T2, dim=dim)
+        per /= th.enskog_collision_frequency(eta, T2, dim=dim)
+        assert th.msd_per_collision(0.8, eta, dim=dim) == pytest.approx(per, rel=1e-12)
+    with pytest.raises(ValueError, match="restitution"):
+        th.hcs_self_diffusion(1.2, eta, dim=dim)
+
+
 def test_enskog_refuses_other_dimensions():
     for f in (th.enskog_shear_viscosity, th.enskog_thermal_conductivity):
         with pytest.raises(ValueError, match="dimension must be 2"):

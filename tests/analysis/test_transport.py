@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import edmd
+from edmd.analysis import structure as S
 from edmd.analysis import theory, transport
 from edmd.errors import InvalidParameterError
 from edmd.observe import Every, HelfandLog
@@ -286,3 +287,70 @@ def test_hard_disks_at_enskog():
     low (0.967 ± 0.012, seed 3: 0.937 ± 0.008); the viscosity is fine there (0.998 ± 0.012)."""
     r, visc, cond = _measure_disks(256, 150000.0, 1, (10, 30))
     _assert_near_enskog(r, visc, cond, within=0.05, sigmas=4)
+
+
+# ----------------------------------------------------------------------------------------------
+# Self-diffusion, elastic and in the homogeneous cooling state
+# ----------------------------------------------------------------------------------------------
+
+
+def _msd_per_collision(dim, eta, eps, n, per_particle, seed):
+    """d⟨Δr²⟩/dc and its block error: ``per_particle`` collisions per particle after 20 of
+    warm-up, snapshots every half collision per particle, the fit over c = 5–25 (8 blocks).
+    Collisions per particle are the clock, so the cooling run needs only its rescalings."""
+    model = {} if eps == 1.0 else {"restitution": eps, "rescale_every": 20 * n}
+    sim = edmd.Simulation(edmd.State.random(n, dim, packing_fraction=eta, seed=seed), **model)
+    sim.run(collisions=10 * n)
+    c0 = sim.collisions
+    snaps, clock = [], []
+    for k in range(2 * per_particle + 1):
+        if k:
+            sim.run(collisions=n // 4)
+        snaps.append(sim.state.unwrapped_positions)
+        clock.append(2 * (sim.collisions - c0) / n)
+    fit = S.diffusion_coefficient(np.array(snaps), np.array(clock), t_min=5, t_max=25, blocks=8)
+    return 2 * dim * fit.D, 2 * dim * fit.D_err
+
+
+def _assert_self_diffusion(dim, eta, eps, n, per_particle, seed, enskog_within, hcs_within):
+    """The elastic gas's MSD growth per collision within ``enskog_within`` of Enskog's first
+    approximation, and the cooling gas's over the elastic one's at 4/(1 + ε)²
+    (:func:`theory.hcs_self_diffusion`) within 3 standard errors plus ``hcs_within``."""
+    elastic, elastic_err = _msd_per_collision(dim, eta, 1.0, n, per_particle, seed)
+    cooling, cooling_err = _msd_per_collision(dim, eta, eps, n, per_particle, seed)
+    enskog = theory.msd_per_collision(1.0, eta, dim=dim)
+    ratio = cooling / elastic
+    ratio_err = ratio * np.hypot(elastic_err / elastic, cooling_err / cooling)
+    expected = theory.msd_per_collision(eps, eta, dim=dim) / enskog
+    print(
+        f"\n{dim}D eta={eta} N={n}: elastic/Enskog {elastic / enskog:.4f} ± "
+        f"{elastic_err / enskog:.4f}; eps={eps}: cooling/elastic {ratio:.4f} ± {ratio_err:.4f} "
+        f"(4/(1+eps)^2 = {expected:.4f})"
+    )
+    assert abs(elastic / enskog - 1) < enskog_within
+    assert abs(ratio - expected) < 3 * ratio_err + hcs_within * expected
+
+
+def test_self_diffusion_in_the_cooling_state_quick():
+    """Spheres at η = 0.05, N = 800 (L = 20σ, under half the critical length at ε = 0.8), 300
+    collisions per particle each: the elastic gas within 7 % of Enskog and the cooling gas
+    faster by 4/(1 + ε)² = 1.235 within 3σ. Measured: elastic/Enskog 1.055 ± 0.009,
+    cooling/elastic 1.216 ± 0.019."""
+    _assert_self_diffusion(3, 0.05, 0.8, 800, 300, 1, 0.07, 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("dim", "eps", "n", "seed"),
+    [(3, 0.8, 800, 2), (2, 0.9, 250, 2)],
+)
+def test_self_diffusion_in_the_cooling_state(dim, eps, n, seed):
+    """η = 0.05 below half the critical length (spheres N = 800, L = 20σ, ε = 0.8; disks
+    N = 250, L = 63σ, ε = 0.9), 1000 (3D) or 2000 (2D) collisions per particle each. Measured
+    (seeds 2 and 3): spheres elastic/Enskog 1.038 ± 0.004 and 1.030 ± 0.006, cooling over
+    elastic 1.235 ± 0.007 and 1.254 ± 0.009 against 1.235; disks elastic/Enskog 1.037 ± 0.011
+    and 1.040 ± 0.013, cooling over elastic 1.111 ± 0.020 and 1.124 ± 0.018 against 1.108.
+    The elastic gas sits 3–4 % above Enskog's first approximation at this density (higher
+    Sonine orders and correlated collisions; at η = 0.1, 8 %), and the cooling gas keeps that
+    offset: their ratio is the Maxwellian theory's within 1–1.5 %."""
+    _assert_self_diffusion(dim, 0.05, eps, n, 1000 if dim == 3 else 2000, seed, 0.05, 0.015)

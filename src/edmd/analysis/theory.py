@@ -40,6 +40,9 @@ __all__ = [
     "z_from_collision_rate",
     "enskog_shear_viscosity",
     "enskog_thermal_conductivity",
+    "enskog_self_diffusion",
+    "hcs_self_diffusion",
+    "msd_per_collision",
     "structure_factor_zero",
     "haff_cooling_rate_per_collision",
     "haff_temperature_collisions",
@@ -477,6 +480,68 @@ def enskog_thermal_conductivity(eta, temperature=1.0, mass=1.0, diameter=1.0, *,
     with y and χ as in :func:`enskog_shear_viscosity`. Sources: 3D, Chapman & Cowling (1970),
     §16.5; 2D, Gass (1971) as printed by Malek Mansour, Garcia & Baras (2006), Eq. 10."""
     return _enskog("conductivity", eta, temperature, mass, diameter, dim)
+
+
+def enskog_self_diffusion(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
+    """Enskog's self-diffusion coefficient of hard spheres (``dim`` = 3) or disks (``dim`` = 2),
+    in the first Chapman–Enskog approximation; units √(T/m) σ:
+
+    D_E = d T / (2 m ω_E),   ω_E = :func:`enskog_collision_frequency`,
+
+    i.e. D_E = (3/(8 n σ² χ)) √(T/(π m)) for spheres (the dilute D₀ = (3/8)(1/(n σ²))
+    √(T/(π m)) of Speedy, Mol. Phys. 62, 509 (1987), divided by Enskog's χ = g(σ)) and
+    D_E = (1/(2 n σ χ)) √(T/(π m)) for disks. It is T/(m ν_D) with ν_D = 2 ω_E/d the rate at
+    which collisions with a Maxwellian bath take a tagged particle's momentum away (higher
+    Sonine orders, not included, raise the dilute value slightly). Simulations of spheres
+    exceed D_E at higher density through correlated (ring) collisions: by ≈ 26 % at
+    n σ³ = 0.5 (η = 0.26; :func:`mean_free_time`'s Lue value D = 0.247 against D_E = 0.196),
+    the well-known enhancement of Alder, Gass & Wainwright (J. Chem. Phys. 53, 3813 (1970));
+    measured here 3–4 % at η = 0.05 and 8 % at η = 0.1 (tests/analysis/test_transport.py). In
+    2D the velocity autocorrelation's 1/t tail makes the measured D grow slowly
+    (logarithmically) with the box and the time it is measured over."""
+    d = _dim(dim)
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    w = np.asarray(enskog_collision_frequency(eta, t, m, diameter, dim=d))
+    return _out(d * t / (2.0 * m * w))
+
+
+def hcs_self_diffusion(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
+    """Self-diffusion coefficient of smooth inelastic hard spheres/disks in the homogeneous
+    cooling state at temperature T, in the Maxwellian (first Sonine, a2 = 0) approximation:
+
+    D = (T/m) / (ν_D − ζ/2) = 4 D_E / (1 + ε)²,   D_E = :func:`enskog_self_diffusion`.
+
+    Derivation (the form D = (T/m)/(ν_D − ζ/2) of Brey, Ruiz-Montero, Cubero & García-Rojo,
+    Phys. Fluids 12, 876 (2000)): the tagged particles' current j obeys ∂_t j + (T/m)∇n_s =
+    −ν_D j with ν_D = ((1 + ε)/2)(2 ω_E/d), since an inelastic collision transfers (1 + ε)/2 of
+    the elastic momentum; in the normal solution j = −D(T)∇n_s with D ∝ √T, and the cooling
+    ∂_t T = −ζ T, ζ = (1 − ε²) ω_E/d (:func:`haff_cooling_rate_per_collision`), gives
+    ∂_t j = (ζ/2) D ∇n_s. At ε = 1 this is D_E. Both D and ω_E scale as √T, so along Haff's
+    law the mean-squared displacement grows linearly in the collisions per particle c
+    (:func:`msd_per_collision`), logarithmically in time (Brilliantov & Pöschel, Phys. Rev. E
+    61, 1716 (2000), arXiv:cond-mat/9803387). Units √(T/m) σ. ``dim`` is keyword-only."""
+    e = _eps(eps)
+    return _out(
+        4.0
+        / (1.0 + e) ** 2
+        * np.asarray(enskog_self_diffusion(eta, temperature, mass, diameter, dim=dim))
+    )
+
+
+def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):
+    """Growth of the mean-squared displacement per collision per particle, d⟨Δr²⟩/dc = 2 d D/ω_E,
+    for elastic equilibrium (ε = 1) or the homogeneous cooling state (:func:`hcs_self_diffusion`):
+
+    d⟨Δr²⟩/dc = 4 d² T / ((1 + ε)² m ω_E²)   (independent of T and m; units σ²),
+
+    valid once c exceeds a few collisions (the ballistic start has ⟨Δr²⟩ ∝ c²). With the
+    collisions per particle as the clock a cooling run needs no time rescaling:
+    ``diffusion_coefficient(unwrapped, c, ...)`` fits D/ω_E = this / (2 d)."""
+    d = _dim(dim)
+    w = np.asarray(enskog_collision_frequency(eta, 1.0, 1.0, diameter, dim=d))
+    e = _eps(eps)
+    return _out(4.0 * d * d / ((1.0 + e) ** 2 * w * w))
 
 
 # ---------------------------------------------------------------------------------------------
