@@ -1,13 +1,15 @@
 """Random kicks (edmd.WhiteNoise, edmd.engine.drive): exact momentum and energy books, the
 heating rate of an elastic gas, the steady temperature of a heated granular gas against
-kinetic theory, the shape (a2) of its steady state against the cooling state's, and exact
-resumes and re-sorts."""
+kinetic theory, the shape (a2) of its steady state against homogeneous DSMC with the same
+kicks and against the cooling state's, and exact resumes and re-sorts."""
+
+import math
 
 import numpy as np
 import pytest
 
 import edmd
-from edmd import moments
+from edmd import dsmc, moments
 from edmd.analysis import theory
 from edmd.analysis.eos import block_average
 from edmd.errors import InvalidParameterError
@@ -52,36 +54,57 @@ def test_steady_temperature_matches_kinetic_theory(eps):
 
 
 def _steady_state_a2(dim, eps, seed, snapshots, n=2000, eta=0.05, strength=0.5, rate=20.0):
-    """Mean a2 of the white-noise steady state and its standard error: the per-snapshot
-    coefficient (:func:`edmd.moments.sonine_a2`, no finite-N offset) of ``snapshots`` snapshots
-    2 collisions per particle apart, after 60 collisions per particle to settle from the start
-    at T = 1 (T relaxes to its steady value within ~5 collisions per particle); the SE from 20
-    blocks (neighbouring snapshots are correlated, lag-1 ≈ 0.2)."""
+    """Mean a2 of the white-noise steady state, its standard error and the kicks per collision
+    K = λ/ω measured: the per-snapshot coefficient (:func:`edmd.moments.sonine_a2`, no finite-N
+    offset) of ``snapshots`` snapshots 2 collisions per particle apart, after 60 collisions per
+    particle to settle from the start at T = 1 (T relaxes to its steady value within ~5
+    collisions per particle); the SE from 20 blocks (neighbouring snapshots are correlated,
+    lag-1 ≈ 0.2)."""
     st = edmd.State.random(n, dim, packing_fraction=eta, seed=seed)
     sim = edmd.Simulation(st, eps, driving=edmd.WhiteNoise(strength, rate), seed=seed)
     sim.run(collisions=30 * n)
+    c0, t0 = sim.collisions, sim.time
     a2 = []
     for _ in range(snapshots):
         sim.run(collisions=n)  # c = 2C/N = 2 collisions per particle
         a2.append(moments.sonine_a2(sim.velocities))
-    return block_average(a2, 20)
+    omega = 2 * (sim.collisions - c0) / (n * (sim.time - t0))
+    return (*block_average(a2, 20), rate / omega)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("dim", [2, 3])
-def test_steady_state_a2_differs_from_the_cooling_states(dim):
-    """The velocity distribution of the heated steady state is not the freely cooling gas's:
-    at ε = 0.8 (η = 0.05, N = 2000; 36 kicks per collision time in 2D, 15 in 3D) its a2 is more
-    than 3σ from the HCS values, van Noije–Ernst and DSMC (theory.sonine_a2_van_noije_ernst,
-    theory.sonine_a2_dsmc). Measured here (600 snapshots, seed 5): −0.0113 ± 0.0012 in 2D,
-    −0.0050 ± 0.0010 in 3D, against the HCS −0.0219 / −0.0295 (2D) and −0.0126 / −0.0159 (3D);
-    other seeds gave −0.0081 ± 0.0010 (2D) and −0.0065 ± 0.0004 (3D, 2400 snapshots), so the
-    run-to-run scatter is up to ~1.5 × the block SE. Not corrected: the fixed-energy finite-N
-    offset −2/(d(N − 1) + 2) (−5e-4 in 2D, −3e-4 in 3D, below the SE; the driven gas's energy
-    fluctuates, so it is not exactly that here), and the O(1/N) velocity correlations of the
-    momentum-keeping pair kicks (in 3D N = 8000 gave −0.0059 ± 0.0005)."""
-    a2, err = _steady_state_a2(dim, 0.8, seed=5, snapshots=600)
+@pytest.mark.parametrize(("dim", "eta", "rate"), [(2, 0.01, 6.0), (3, 0.05, 20.0)])
+def test_steady_state_a2_is_the_boltzmann_equations(dim, eta, rate):
+    """The shape of the heated steady state (ε = 0.8, N = 2000, about 33 kicks per collision
+    in 2D, 15 in 3D) against homogeneous DSMC of the Boltzmann equation with the same discrete
+    kicks per collision (:mod:`edmd.dsmc`, 2 × 10⁴ particles): within ±0.003 plus 3 standard
+    errors, as the cooling state's a2 is tested against DSMC; and more than 3σ from the cooling
+    state's a2 (theory.sonine_a2_van_noije_ernst, theory.sonine_a2_dsmc). Measured: 2D
+    η = 0.01 −0.0123 ± 0.0011 and −0.0121 ± 0.0009 (seeds 5, 6) against DSMC −0.0138 ± 0.0006;
+    3D η = 0.05 −0.0050 ± 0.0010 (seed 5) and −0.0065 ± 0.0004 (2400 snapshots) against
+    −0.0076 ± 0.0004. The engine sits 0.001–0.002 above DSMC in both (beyond 3σ in 2D):
+    correlations that the Boltzmann equation leaves out, or the O(1/N) ones of the
+    momentum-keeping pair kicks (in 3D N = 8000 gave −0.0059 ± 0.0005). The first-Sonine
+    value with these kicks (theory.white_noise_a2) is −0.0124 (2D) and −0.0074 (3D)."""
+    a2, err, kicks = _steady_state_a2(dim, 0.8, seed=5, snapshots=600, eta=eta, rate=rate)
     assert err < 0.002
+    T = dsmc.white_noise_temperature(1.0, 0.8, dim)
+    run = dsmc.homogeneous(
+        20000,
+        dim,
+        0.8,
+        collisions_per_particle=300,
+        driving=edmd.WhiteNoise(1.0, 1.0),
+        kick_rate=kicks * dsmc.collision_frequency(T, dim),
+        seed=1,
+    )
+    boltzmann, boltzmann_err = block_average(run.after(30.0), 20)
+    print(
+        f"\nwhite noise {dim}D eta={eta}, {kicks:.1f} kicks per collision: a2 = {a2:.4f} ± "
+        f"{err:.4f}, DSMC {boltzmann:.4f} ± {boltzmann_err:.4f}, first Sonine "
+        f"{theory.white_noise_a2(0.8, dim, kicks):.4f}"
+    )
+    assert abs(a2 - boltzmann) < 0.003 + 3 * math.hypot(err, boltzmann_err)
     for hcs in (theory.sonine_a2_van_noije_ernst(0.8, dim), theory.sonine_a2_dsmc(0.8, dim)):
         assert abs(a2 - hcs) > 3 * err, (a2, err, hcs)
 

@@ -36,6 +36,7 @@ LAYERS = {
     "edmd.io": 2,
     "edmd.simulation": 4,
     "edmd.reference": 4,  # the brute-force oracle: a second simulation
+    "edmd.dsmc": 4,  # homogeneous DSMC of the Boltzmann equation: a third, velocities only
     # random states and lattice starts: above simulation because melting a lattice start runs
     # a Simulation, and below observe, which no random start needs
     "edmd.init": 4.5,

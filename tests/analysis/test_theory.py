@@ -551,6 +551,34 @@ def test_hcs_self_diffusion_is_the_current_balance(dim):
         th.hcs_self_diffusion(1.2, eta, dim=dim)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps", [0.95, 0.8, 0.6])
+def test_white_noise_a2_shares_the_cooling_states_collision_moments(dim, eps):
+    """Linearised in a2, the steady ⟨v⁴⟩ balance reads R4 = 2(d+2)(1 + a2) R2 in the cooling
+    state and R4 = 2(d+2)(1 + δ) R2 under white noise (R2, R4 the collision moments), so with
+    R2 = (1 − ε²)(1 + 3a2/16) both formulas are N/D_cooling and N/D_heated with the same
+    numerator N, and D_heated − D_cooling = 2(d+2) R2 (16/(1 + ε)) = 32(d+2)(1 − ε) at δ = 0."""
+    n = 16 * (1 - eps) * (1 - 2 * eps**2)
+    d_cooling = n / th.sonine_a2_van_noije_ernst(eps, dim)
+    d_heated = n / th.white_noise_a2(eps, dim)
+    assert d_cooling - d_heated == pytest.approx(-32 * (dim + 2) * (1 - eps), rel=1e-12)
+    # finite kicks: K → ∞ is the limit; fewer kicks make a2 less negative (ε > 1/√2)
+    assert th.white_noise_a2(eps, dim, 1e12) == pytest.approx(th.white_noise_a2(eps, dim))
+    if eps > 0.75:
+        assert th.white_noise_a2(eps, dim, 10.0) > th.white_noise_a2(eps, dim, 100.0)
+        assert th.white_noise_a2(eps, dim, 100.0) > th.white_noise_a2(eps, dim)
+
+
+def test_white_noise_a2_values():
+    # ε = 0.8: −0.0135 (2D), −0.0087 (3D); with 15 kicks per collision in 3D, δ = 0.004
+    assert round(th.white_noise_a2(0.8, 2), 4) == -0.0135
+    assert round(th.white_noise_a2(0.8, 3), 4) == -0.0087
+    assert round(th.white_noise_a2(0.8, 3, 14.8), 4) == -0.0074
+    assert th.white_noise_a2(1.0, 3) == 0.0
+    with pytest.raises(ValueError, match="kicks per collision"):
+        th.white_noise_a2(0.8, 3, 0.0)
+
+
 def test_enskog_refuses_other_dimensions():
     for f in (th.enskog_shear_viscosity, th.enskog_thermal_conductivity):
         with pytest.raises(ValueError, match="dimension must be 2"):

@@ -50,6 +50,7 @@ __all__ = [
     "haff_temperature",
     "sonine_a2_van_noije_ernst",
     "sonine_a2_dsmc",
+    "white_noise_a2",
     "cooling_rate_dsmc",
     "sonine_a2_finite_n",
     "a2_relaxation_rate",
@@ -647,6 +648,48 @@ def sonine_a2_van_noije_ernst(eps, dim):
         * (1.0 - 2.0 * e**2)
         / (9.0 + 24.0 * d + (8.0 * d - 41.0) * e + 30.0 * e**2 * (1.0 - e))
     )
+
+
+def white_noise_a2(eps, dim, kicks_per_collision=None):
+    """First-Sonine estimate of a2 in the steady state of a gas heated by white noise
+    (:class:`edmd.WhiteNoise`), optionally with the engine's finite kicks:
+
+    a2 = 16 (1 − ε)[(1 − 2ε²) + 2(d+2) δ] / D,
+    D = 73 + 56d − 3(35 + 8d) ε + 30 ε² (1 − ε) − 6(d+2)(1 − ε) δ,
+
+    δ = (1 − ε²) / (2 d K), K = ``kicks_per_collision`` (kicks per particle per collision per
+    particle, λ/ω); δ = 0 (None, the default) is the white-noise limit,
+    16 (1 − ε)(1 − 2ε²)/(73 + 56d − 3(35 + 8d) ε + 30 ε² (1 − ε)), the heated case of van Noije
+    & Ernst, Granular Matter 1, 57 (1998), as it follows from their moments.
+
+    Derived here, not copied: the steady balance of ⟨v²⟩ and ⟨v⁴⟩ linearised in a2, with the
+    collision moments of the cooling state (the rate (1 − ε²)(1 + 3a2/16)/d of
+    :func:`haff_cooling_rate_per_collision` and the fourth moment that gives
+    :func:`sonine_a2_van_noije_ernst`); the two denominators differ by exactly the heating's
+    32(d+2)(1 − ε) (tested). A kick of Gaussian Δv (variance s² = ξ0²/λ per component) raises
+    ⟨v⁴⟩ by 2(d+2) s² ⟨v²⟩ + d(d+2) s⁴: the second term, absent in the white-noise limit, adds
+    the fraction δ = s²/(2T) = ζ/(2λ) to the heating of ⟨v⁴⟩ and makes a2 less negative
+    (at ε = 0.8, K = 15 in 3D: −0.0074 against −0.0087).
+
+    Like the cooling state's formula it underestimates |a2|: homogeneous DSMC
+    (:func:`edmd.dsmc.homogeneous`, 2 × 10⁴ particles) gives −0.0148 ± 0.0006 (2D) and
+    −0.0099 ± 0.0005 (3D) at ε = 0.8 against −0.0135 and −0.0087 here. Dimensionless."""
+    d = _dim(dim)
+    e = _eps(eps)
+    if kicks_per_collision is None:
+        delta = 0.0
+    else:
+        k = _positive(kicks_per_collision, "kicks per collision")
+        delta = (1.0 - e**2) / (2.0 * d * k)
+    num = 16.0 * (1.0 - e) * ((1.0 - 2.0 * e**2) + 2.0 * (d + 2) * delta)
+    den = (
+        73.0
+        + 56.0 * d
+        - 3.0 * (35.0 + 8.0 * d) * e
+        + 30.0 * e**2 * (1.0 - e)
+        - 6.0 * (d + 2) * (1.0 - e) * delta
+    )
+    return _out(num / den)
 
 
 def sonine_a2_dsmc(eps, dim):

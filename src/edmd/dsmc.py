@@ -1,0 +1,293 @@
+"""Homogeneous direct simulation Monte Carlo (DSMC) of the Boltzmann equation for smooth
+inelastic hard disks (d = 2) and spheres (d = 3): the velocity distribution of a dilute,
+spatially uniform gas, freely cooling or heated by white noise.
+
+A second, independent route to the numbers the engine is checked against at the Boltzmann
+level: no positions, no cells, no events, only velocities and random binary collisions
+(Bird's method with a majorant; Montanero & Santos, Granular Matter 2, 53 (2000) use the same
+scheme for the heated gas). The engine's gas at low density must agree with it where molecular
+chaos holds; both may differ from first-Sonine theory (:mod:`edmd.analysis.theory`), which is
+an approximation (VALIDATION.md §3: 10–25 % in |a2| near ε = 0.8).
+
+Units: m = 1, k_B = 1, the initial T = 1 and n σ^(d−1) = 1: the collision frequency is the
+dilute Enskog one, ω = 4 √(π T) (spheres) or 2 √(π T) (disks), and the unit of time is
+1/(n σ^(d−1)) √(m/T₀). T = Σ c²/(d N) and a2 = d/(d+2) ⟨c⁴⟩/⟨c²⟩² − 1, c the velocity about
+the mean.
+
+The scheme. A pair (i, j) with relative velocity g collides at rate c_d |g|/N per unit time
+(c_d = 2 in 2D, π in 3D: the integral of Θ(−g·ê) |g·ê| over the unit sphere); a candidate pair
+drawn uniformly is accepted with probability |g|/G, G ≥ |g| a majorant, so candidates come at
+rate (N − 1) c_d G/2 and each advances the clock by the inverse. G = 2 max |c_i| at every
+sample, an exact bound (|g| ≤ |c_i| + |c_j|); should noise carry a pair past it before the
+next sample, G grows to 1.2 |g| there and the run counts it. An accepted pair takes a
+direction ê of density ∝ |g·ê| on the approaching hemisphere and the collision rule of
+VALIDATION.md §1 with equal masses. White noise of strength ξ0² (d⟨v²⟩/dt = d ξ0² from the
+noise alone, as :class:`edmd.WhiteNoise`) is applied exactly in continuous time: each particle
+keeps the time it was last touched, and before it takes part in a candidate pair (and at every
+sample) it receives the Brownian increment of the time since, a Gaussian of variance
+ξ0² Δt per component. With ``kick_rate`` λ instead, particles get the engine's discrete kicks:
+Poisson times at rate λ per particle, variance ξ0²/λ per component each (the finite kicks that
+make the engine's steady state differ slightly from the white-noise limit,
+:func:`edmd.analysis.theory.white_noise_a2`).
+
+A freely cooling run (no noise) rescales all velocities to T = 1 whenever T falls below 10⁻⁶;
+a2 and the collisions per particle are unchanged by it, the time is not reported then.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .driving import WhiteNoise
+from .errors import InvalidParameterError
+from .moments import kinetic_temperature, sonine_a2
+
+__all__ = ["DSMCRun", "collision_frequency", "homogeneous", "white_noise_temperature"]
+
+#: the cooling run's floor of T before a rescaling
+_T_FLOOR = 1e-6
+
+
+def collision_frequency(temperature: float, dim: int) -> float:
+    """The collision frequency per particle at temperature T in this module's units
+    (n σ^(d−1) = m = 1): 2 √(π T) for disks, 4 √(π T) for spheres (Maxwellian)."""
+    return (2.0 if dim == 2 else 4.0) * math.sqrt(math.pi * temperature)
+
+
+def white_noise_temperature(strength: float, restitution: float, dim: int) -> float:
+    """The steady T of white noise ξ0² = ``strength`` in this module's units, Maxwellian
+    (a2 = 0): ξ0² = ((1 − ε²)/d) ω(T) T. A kick rate λ is then about
+    K · :func:`collision_frequency` (T) for K kicks per collision."""
+    return (dim * strength / (collision_frequency(1.0, dim) * (1.0 - restitution**2))) ** (2 / 3)
+
+
+@dataclass(frozen=True)
+class DSMCRun:
+    """Samples of a homogeneous DSMC run: at each sample the collisions per particle c
+    (= 2 C/N), the time (NaN for a freely cooling run, which rescales), T and a2, and the
+    majorant's updates (how often a pair was faster than G; then G grew, a bias of that
+    order)."""
+
+    dim: int
+    n: int
+    restitution: float
+    c: np.ndarray
+    time: np.ndarray
+    temperature: np.ndarray
+    a2: np.ndarray
+    majorant_updates: int
+
+    def after(self, c_min: float) -> np.ndarray:
+        """The a2 samples from c ≥ ``c_min`` (the steady or scaling state)."""
+        return self.a2[self.c >= c_min]
+
+
+@njit(cache=True)
+def _seed(seed):
+    # Numba compiles the legacy np.random API (one generator per thread, apart from NumPy's);
+    # seeding it inside compiled code makes the run repeatable
+    np.random.seed(seed)
+
+
+@njit(cache=True)
+def _catch_up(i, t, v, touched, xi, dim):
+    """Particle i's Brownian increment from its last touch to time t (continuous noise)."""
+    dt = t - touched[i]
+    if dt > 0.0 and xi > 0.0:
+        s = math.sqrt(xi * dt)
+        for k in range(dim):
+            v[i, k] += s * np.random.standard_normal()
+    touched[i] = t
+
+
+@njit(cache=True)
+def _direction(g, gabs, dim, e):
+    """Into e: a unit vector of density ∝ |ĝ·ê| on the hemisphere where g·ê < 0."""
+    gx, gy = g[0] / gabs, g[1] / gabs
+    if dim == 2:
+        s = 2.0 * np.random.random() - 1.0  # sin θ uniform: density ∝ cos θ
+        c = math.sqrt(1.0 - s * s)
+        e[0] = -(c * gx - s * gy)
+        e[1] = -(c * gy + s * gx)
+        return
+    gz = g[2] / gabs
+    c = math.sqrt(np.random.random())  # cos² θ uniform: density ∝ cos θ
+    s = math.sqrt(1.0 - c * c)
+    phi = 2.0 * math.pi * np.random.random()
+    # two unit vectors normal to ĝ
+    if abs(gx) < 0.9:
+        ax, ay, az = 1.0, 0.0, 0.0
+    else:
+        ax, ay, az = 0.0, 1.0, 0.0
+    dot = ax * gx + ay * gy + az * gz
+    ux, uy, uz = ax - dot * gx, ay - dot * gy, az - dot * gz
+    un = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / un, uy / un, uz / un
+    wx, wy, wz = gy * uz - gz * uy, gz * ux - gx * uz, gx * uy - gy * ux
+    cp, sp = math.cos(phi), math.sin(phi)
+    e[0] = -(c * gx + s * (cp * ux + sp * wx))
+    e[1] = -(c * gy + s * (cp * uy + sp * wy))
+    e[2] = -(c * gz + s * (cp * uz + sp * wz))
+
+
+@njit(cache=True)
+def _majorant(v):
+    """2 max |c_i|: no pair's relative speed exceeds it."""
+    n, dim = v.shape
+    mean = np.zeros(dim)
+    for i in range(n):
+        for k in range(dim):
+            mean[k] += v[i, k]
+    mean /= n
+    top = 0.0
+    for i in range(n):
+        c2 = 0.0
+        for k in range(dim):
+            u = v[i, k] - mean[k]
+            c2 += u * u
+        top = max(top, c2)
+    return 2.0 * math.sqrt(top)
+
+
+@njit(cache=True)
+def _run(v, touched, clock, eps, xi, kick_rate, collisions, state):
+    """Run until ``collisions`` more collisions. ``clock`` = [t, G, next kick time];
+    ``state`` = [majorant updates]. Continuous noise if kick_rate is 0, discrete kicks else."""
+    n, dim = v.shape
+    cd = 2.0 if dim == 2 else math.pi
+    t, big = clock[0], clock[1]
+    next_kick = clock[2]
+    g = np.empty(dim)
+    e = np.empty(dim)
+    done = 0
+    kick_spread = math.sqrt(xi / kick_rate) if kick_rate > 0.0 else 0.0
+    continuous = xi > 0.0 and kick_rate == 0.0
+    while done < collisions:
+        t += 2.0 / ((n - 1) * cd * big)
+        while kick_rate > 0.0 and next_kick <= t:
+            k = np.random.randint(n)
+            for a in range(dim):
+                v[k, a] += kick_spread * np.random.standard_normal()
+            next_kick += -math.log(1.0 - np.random.random()) / (kick_rate * n)
+        i = np.random.randint(n)
+        j = np.random.randint(n - 1)
+        if j >= i:
+            j += 1
+        if continuous:
+            _catch_up(i, t, v, touched, xi, dim)
+            _catch_up(j, t, v, touched, xi, dim)
+        gabs = 0.0
+        for a in range(dim):
+            g[a] = v[i, a] - v[j, a]
+            gabs += g[a] * g[a]
+        gabs = math.sqrt(gabs)
+        if gabs > big:
+            big = 1.2 * gabs
+            state[0] += 1
+        if np.random.random() * big >= gabs:
+            continue
+        _direction(g, gabs, dim, e)
+        gn = 0.0
+        for a in range(dim):
+            gn += g[a] * e[a]
+        f = 0.5 * (1.0 + eps) * gn
+        for a in range(dim):
+            v[i, a] -= f * e[a]
+            v[j, a] += f * e[a]
+        done += 1
+    clock[0], clock[1], clock[2] = t, big, next_kick
+
+
+@njit(cache=True)
+def _catch_up_all(v, touched, t, xi):
+    for i in range(v.shape[0]):
+        _catch_up(i, t, v, touched, xi, v.shape[1])
+
+
+def homogeneous(
+    n: int,
+    dim: int,
+    restitution: float,
+    *,
+    collisions_per_particle: float,
+    driving: WhiteNoise | None = None,
+    kick_rate: float | None = None,
+    sample_every: float = 1.0,
+    seed: int = 0,
+) -> DSMCRun:
+    """A homogeneous DSMC run of ``n`` particles from a Maxwellian at T = 1, sampled every
+    ``sample_every`` collisions per particle for ``collisions_per_particle`` of them.
+
+    ``restitution`` ε ∈ [0, 1]; ``driving`` None (free cooling) or a :class:`edmd.WhiteNoise`
+    (its ``strength`` ξ0² in this module's units; its ``rate`` is ignored unless ``kick_rate``
+    is given, which makes the noise discrete kicks at that rate per particle, as in the
+    engine). Deterministic for a given ``seed`` within one process (Numba's generator).
+
+    Example: the white-noise steady state of spheres at ε = 0.8::
+
+        run = homogeneous(20000, 3, 0.8, collisions_per_particle=500,
+                          driving=edmd.WhiteNoise(1.0, 1.0))
+        block_average(run.after(50.0))  # edmd.analysis.eos.block_average
+    """
+    if dim not in (2, 3):
+        raise InvalidParameterError(f"dim must be 2 or 3, got {dim!r}")
+    if not (int(n) == n and n >= 2):
+        raise InvalidParameterError(f"DSMC needs n >= 2 particles, got {n!r}")
+    eps = float(restitution)
+    if not (0.0 <= eps <= 1.0):
+        raise InvalidParameterError(f"restitution must be in [0, 1], got {restitution!r}")
+    if driving is not None and not isinstance(driving, WhiteNoise):
+        raise InvalidParameterError(
+            f"DSMC drives only with edmd.WhiteNoise, got {type(driving).__name__}"
+        )
+    if kick_rate is not None and (driving is None or not (kick_rate > 0 and kick_rate < np.inf)):
+        raise InvalidParameterError(
+            f"kick_rate needs driving=WhiteNoise(...) and a positive finite rate, got {kick_rate!r}"
+        )
+    if not (collisions_per_particle > 0 and sample_every > 0):
+        raise InvalidParameterError("collisions_per_particle and sample_every must be > 0")
+    n = int(n)
+    xi = 0.0 if driving is None else float(driving.strength)
+    rate = 0.0 if kick_rate is None else float(kick_rate)
+    _seed(int(seed))
+    rng = np.random.default_rng(seed)
+    v = rng.standard_normal((n, dim))
+    v -= v.mean(axis=0)
+    touched = np.zeros(n)
+    clock = np.array([0.0, _majorant(v), 0.0])
+    if rate > 0.0:
+        clock[2] = rng.exponential(1.0 / (rate * n))
+    state = np.zeros(1, np.int64)
+    per_sample = max(1, int(round(sample_every * n / 2)))
+    samples = int(collisions_per_particle / sample_every)
+    cs, times = [0.0], [0.0]
+    temps, a2s = [kinetic_temperature(v)], [sonine_a2(v)]
+    scaled = False
+    for k in range(1, samples + 1):
+        _run(v, touched, clock, eps, xi, rate, per_sample, state)
+        if xi > 0.0 and rate == 0.0:
+            _catch_up_all(v, touched, clock[0], xi)
+        T = kinetic_temperature(v)
+        cs.append(2.0 * k * per_sample / n)
+        times.append(np.nan if scaled else clock[0])
+        temps.append(T)
+        a2s.append(sonine_a2(v))
+        if driving is None and T < _T_FLOOR:
+            # free cooling: back to T = 1; the time is no longer meaningful
+            v *= 1.0 / math.sqrt(T)
+            scaled = True
+        clock[1] = _majorant(v)
+    return DSMCRun(
+        dim=dim,
+        n=n,
+        restitution=eps,
+        c=np.array(cs),
+        time=np.array(times),
+        temperature=np.array(temps),
+        a2=np.array(a2s),
+        majorant_updates=int(state[0]),
+    )

@@ -1,0 +1,118 @@
+"""Homogeneous DSMC (edmd.dsmc): its exact laws (energy and momentum of elastic collisions),
+its clock against the dilute Enskog collision frequency, the cooling rate against the energy
+books, the heated steady temperature against kinetic theory, its cooling-state a2 against the
+project's DSMC table, and the engine's white-noise steady state against it."""
+
+import math
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd import dsmc
+from edmd.analysis import theory
+from edmd.analysis.eos import block_average
+from edmd.errors import InvalidParameterError
+
+
+def _omega(T, dim):
+    """The dilute collision frequency per particle in DSMC units (n σ^(d−1) = m = 1), written
+    out here rather than taken from dsmc.collision_frequency."""
+    return (2.0 if dim == 2 else 4.0) * math.sqrt(math.pi * T)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_elastic_collisions_keep_energy_and_the_clock_runs_at_enskogs_rate(dim):
+    run = dsmc.homogeneous(2000, dim, 1.0, collisions_per_particle=40, seed=1)
+    assert np.allclose(run.temperature, run.temperature[0], rtol=1e-12, atol=0)
+    # c = ω t: 40 collisions per particle of 2000 particles, ω within 1.5 % (shot noise 0.2 %
+    # from 4 × 10⁴ collisions, plus the slowly drifting majorant's draws)
+    rate = run.c[-1] / run.time[-1]
+    assert rate == pytest.approx(_omega(run.temperature[0], dim), rel=0.015)
+    # an equilibrium gas stays Maxwellian: a2 at the finite-N offset within its noise
+    a2, err = block_average(run.after(5.0), 5)
+    assert abs(a2 - theory.sonine_a2_finite_n(2000, dim)) < 4 * err + 0.003
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cooling_follows_the_energy_books(dim):
+    """−d ln T/dc = ((1 − ε²)/d)(1 + 3a2/16)/(1 − a2/16) with the run's own a2 (a3 left out,
+    a 10⁻⁴ term here), and the momentum stays zero."""
+    eps = 0.8
+    run = dsmc.homogeneous(5000, dim, eps, collisions_per_particle=60, seed=2)
+    keep = run.c >= 10
+    slope = -np.polyfit(run.c[keep], np.log(run.temperature[keep]), 1)[0]
+    a2 = run.a2[keep].mean()
+    expected = theory.haff_cooling_rate_per_collision(eps, dim, a2=a2)
+    assert slope == pytest.approx(expected, rel=0.01)
+    assert slope != pytest.approx((1 - eps**2) / dim * 0.9, rel=0.01)
+    # the cooling state has the cooling state's shape (table ± 0.003, plus noise)
+    assert abs(a2 - theory.sonine_a2_dsmc(eps, dim)) < 0.01
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_heated_gas_settles_at_the_balance_of_noise_and_cooling(dim):
+    """m ξ0² = ζ T, ζ = ((1 − ε²)/d) ω(T) (1 + 3a2/16): T = (d ξ0²/(c_d (1 − ε²) √π (1 +
+    3a2/16)))^(2/3), c_d √(π T) = ω."""
+    eps, xi = 0.8, 1.0
+    run = dsmc.homogeneous(
+        4000, dim, eps, collisions_per_particle=120, driving=edmd.WhiteNoise(xi, 1.0), seed=3
+    )
+    keep = run.c >= 30
+    T, T_err = block_average(run.temperature[keep], 10)
+    a2 = run.a2[keep].mean()
+    expected = (dim * xi / (_omega(1.0, dim) * (1 - eps**2) * (1 + 3 * a2 / 16))) ** (2 / 3)
+    assert T == pytest.approx(expected, rel=0.01)
+    assert dsmc.white_noise_temperature(xi, eps, dim) == pytest.approx(
+        expected * (1 + 3 * a2 / 16) ** (2 / 3), rel=1e-12
+    )
+    assert dsmc.collision_frequency(T, dim) == pytest.approx(_omega(T, dim), rel=1e-12)
+    assert abs(T - expected) < 4 * T_err + 0.002 * expected
+
+
+def test_runs_repeat_and_refuse_bad_input():
+    a = dsmc.homogeneous(500, 2, 0.9, collisions_per_particle=5, seed=7)
+    b = dsmc.homogeneous(500, 2, 0.9, collisions_per_particle=5, seed=7)
+    assert np.array_equal(a.a2, b.a2) and np.array_equal(a.temperature, b.temperature)
+    with pytest.raises(InvalidParameterError, match="dim must be 2 or 3"):
+        dsmc.homogeneous(100, 4, 0.9, collisions_per_particle=1)
+    with pytest.raises(InvalidParameterError, match="restitution must be in"):
+        dsmc.homogeneous(100, 2, 1.5, collisions_per_particle=1)
+    with pytest.raises(InvalidParameterError, match="n >= 2"):
+        dsmc.homogeneous(1, 2, 0.9, collisions_per_particle=1)
+    with pytest.raises(InvalidParameterError, match="kick_rate needs driving"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, kick_rate=5.0)
+    with pytest.raises(InvalidParameterError, match="only with edmd.WhiteNoise"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, driving=edmd.Andersen(1.0, 1.0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps", [0.9, 0.8])
+def test_cooling_state_a2_is_the_projects_dsmc_table(dim, eps):
+    """The table of theory.sonine_a2_dsmc (VALIDATION.md §3, '±0.003 plus statistics') from
+    this module: 2 × 10⁴ particles, 300 collisions per particle. Measured (seed 1, ε = 0.8):
+    −0.0268 ± 0.0007 (2D, table −0.0295), −0.0140 ± 0.0006 (3D, table −0.0159)."""
+    run = dsmc.homogeneous(20000, dim, eps, collisions_per_particle=300, seed=1)
+    a2, err = block_average(run.after(20.0), 20)
+    print(f"\nDSMC HCS {dim}D eps={eps}: a2 = {a2:.4f} ± {err:.4f}")
+    assert abs(a2 - theory.sonine_a2_dsmc(eps, dim)) < 0.003 + 3 * err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+def test_white_noise_a2_against_first_sonine_theory(dim):
+    """The white-noise limit (continuous noise, 2 × 10⁴ particles) at ε = 0.8: a2 is negative
+    and lies 10–15 % beyond the first-Sonine value, as the cooling state's DSMC a2 lies beyond
+    van Noije–Ernst's. Measured (seed 1): −0.0148 ± 0.0006 (2D; theory −0.0135), −0.0099 ±
+    0.0005 (3D; −0.0087). Finite kicks (the engine's; K = 15 kicks per collision in 3D)
+    shift it up: −0.0075 ± 0.0003 against the theory's −0.0074 with δ."""
+    run = dsmc.homogeneous(
+        20000, dim, 0.8, collisions_per_particle=300, driving=edmd.WhiteNoise(1.0, 1.0), seed=1
+    )
+    a2, err = block_average(run.after(30.0), 20)
+    first_sonine = theory.white_noise_a2(0.8, dim)
+    print(f"\nDSMC white noise {dim}D: a2 = {a2:.4f} ± {err:.4f} (first Sonine {first_sonine:.4f})")
+    assert abs(a2 / first_sonine - 1.15) < 0.15 + 3 * err / abs(first_sonine)
+    # and not the cooling state's
+    assert abs(a2 - theory.sonine_a2_dsmc(0.8, dim)) > 5 * err
