@@ -19,7 +19,28 @@ import numpy as np
 
 from .errors import InvalidParameterError
 
-__all__ = ["kinetic_temperature", "mass_array", "reduced_velocities", "sonine_a2", "velocity_array"]
+__all__ = [
+    "kinetic_temperature",
+    "mass_array",
+    "reduced_velocities",
+    "sonine_a2",
+    "species_of",
+    "velocity_array",
+]
+
+
+def species_of(*keys):
+    """The kinds of particles (species) by per-particle ``keys`` (e.g. diameters, masses and
+    moments of inertia, each (N,)): (kinds (K, len(keys)) in NumPy's sorted order, the kind of
+    each particle (N,), the number of particles of each kind (K,)). One definition, so that the
+    thermo log's ``temperature_s`` columns and the analyses that read them mean the same s."""
+    kinds, label, counts = np.unique(
+        np.column_stack([np.asarray(k, dtype=float) for k in keys]),
+        axis=0,
+        return_inverse=True,
+        return_counts=True,
+    )
+    return kinds, label.reshape(-1), counts
 
 
 def velocity_array(velocities) -> np.ndarray:

@@ -31,7 +31,7 @@ import numpy as np
 
 from .errors import InvalidParameterError
 from .io import thermo as _thermo
-from .moments import kinetic_temperature, sonine_a2
+from .moments import kinetic_temperature, sonine_a2, species_of
 from .state import per_particle_to_collisions
 
 __all__ = [
@@ -535,10 +535,7 @@ class ThermoLog(Observer):
         # a species is one kind of particle: (σ, m), and I where spins make it matter
         keys = [st.diameters, st.masses] + ([self._inertia] if self._rough else [])
         names = ("diameter", "mass", "inertia")
-        uniq, inverse, counts = np.unique(
-            np.column_stack(keys), axis=0, return_inverse=True, return_counts=True
-        )
-        self._species_of = inverse.reshape(-1)
+        uniq, self._species_of, counts = species_of(*keys)
         self._species_n = counts
         self.species = [
             {"index": s, **{k: float(x) for k, x in zip(names, row)}, "count": int(c)}

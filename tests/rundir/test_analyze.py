@@ -257,8 +257,8 @@ def test_a_rough_mixture_has_temperatures_per_species(tmp_path):
     assert [s["count"] for s in sp] == [200, 200]
     assert [s["diameter"] for s in sp] == pytest.approx([1.0, 1.4], rel=1e-6)
     assert [s["mass"] for s in sp] == pytest.approx([1.0, 1.4**2], rel=1e-6)
-    # frames at c = 20, 30, 40 (snapshot_every = 10): the second half
-    assert tt["species_frames"] == 3 and tt["species_from_collisions_per_particle"] >= 20
+    # the thermo rows of the second half (c >= 20 of 40)
+    assert tt["species_rows"] >= 10 and tt["species_from_collisions_per_particle"] >= 20
     # in units of the mixture's T_tr, the species' temperatures average to 1 and to its ratio
     assert np.mean([s["T_translational_relative"] for s in sp]) == pytest.approx(1.0, rel=1e-9)
     assert np.mean([s["T_rotational_relative"] for s in sp]) == pytest.approx(
@@ -271,6 +271,8 @@ def test_a_rough_mixture_has_temperatures_per_species(tmp_path):
         assert s["ratio"] == pytest.approx(
             s["T_rotational_relative"] / s["T_translational_relative"]
         )
+        assert 0 < s["T_translational_relative_err"] < 0.1
+        assert 0 < s["ratio_err"] < 0.2 * s["ratio"]
     html = open(report_directory(out, movie=False)).read()
     assert "<h2>Two temperatures per species (rough mixture)</h2>" in html
     assert "<th>T_rot / T_tr</th>" in html

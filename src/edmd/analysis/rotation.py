@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameterError
+from ..moments import species_of
 from .result import Result, mean_and_error
 
 __all__ = ["TemperatureRatio", "TwoTemperatures", "temperature_ratio", "two_temperatures"]
@@ -143,11 +144,9 @@ def two_temperatures(
         ratio = t_rot / t_tr
     (T_tr, T_tr_err), (T_rot, T_rot_err), (r, r_err) = map(mean_and_error, (t_tr, t_rot, ratio))
     # species: one per distinct (mass, moment of inertia); the centre of mass is the mixture's
-    kinds, label = np.unique(np.stack([m, inertia], axis=1), axis=0, return_inverse=True)
-    label = label.reshape(-1)
+    kinds, label, counts = species_of(m, inertia)
     per_species = {}
     if kinds.shape[0] > 1:
-        counts = np.bincount(label)
         per_species = {
             "species_masses": kinds[:, 0],
             "species_inertia": kinds[:, 1],

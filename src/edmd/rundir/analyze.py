@@ -60,7 +60,7 @@ from ..analysis.eos import block_average
 from ..analysis.fluctuations import extrapolate_compressibility, subbox_fluctuations
 from ..analysis.profiles import profiles
 from ..analysis.result import _jsonable, mean_over_seeds
-from ..analysis.rotation import temperature_ratio, two_temperatures
+from ..analysis.rotation import temperature_ratio
 from ..analysis.shear import from_log
 from ..analysis.structure import clusters, contact_value_from_gr, local_density, radial_distribution
 from ..analysis.thermalization import (
@@ -74,6 +74,7 @@ from ..boundary import Boundaries
 from ..errors import AnalysisError, EdmdError
 from ..io.files import atomic_file
 from ..io.trajectory import frame_to_state, read_log
+from ..moments import species_of
 from ..restitution import Viscoelastic
 from ..restitution import from_dict as restitution_from_dict
 from ..roughness import ConstantRoughness
@@ -471,7 +472,7 @@ def _two_temperatures(run: Run, figs) -> dict:
         m, e = _series_mean_err(np.asarray(th["a2_rotational"], float)[ok][sel])
         out["a2_rotational_second_half"], out["a2_rotational_second_half_err"] = m, e
     if not run.monodisperse:
-        out.update(_species_temperatures(run, c_min))
+        out.update(_species_temperatures(run, th, ok, c_min))
     if figs is not None:
         fig, ax = _fig(1, 2, (9.0, 3.8))
         cooling = t_tr[0] / max(t_tr[-1], 1e-300) > 3
@@ -491,62 +492,73 @@ def _two_temperatures(run: Run, figs) -> dict:
 MAX_SPECIES = 8
 
 
-def _species_temperatures(run: Run, c_min: float) -> dict:
-    """T_tr and T_rot per species (one per mass and moment of inertia) of a rough mixture,
-    from the trajectory frames at c >= ``c_min`` (the last frame if none is that late), each
-    frame in units of its own mixture T_tr (a cooling gas's frames are at different
-    temperatures; so scaled, they average to the stationary ratios of the cooling state):
-    ``{"species": [...], "species_frames": ..., ...}``, or ``{"species_reason": why not}``."""
-    try:
-        log = run.frame_log()
-    except _Skip as e:
-        return {"species_reason": f"no temperatures per species: {e}"}
-    nf = len(log["step"])
-    if nf < 1:
-        return {"species_reason": "no temperatures per species: the trajectory has no frames"}
-    c = np.asarray(log.get("collisions_per_particle", 2.0 * log["step"] / run.n), float)
-    idx = [i for i in range(nf) if c[i] >= c_min] or [nf - 1]
-    states = run.frames(idx)
-    if any(s.angular_velocities is None for s in states):
-        return {"species_reason": "no temperatures per species: the frames hold no spins"}
-    st = states[0]
-    q = run.roughness.shape_factor(run.dim)
-    inertia = q * st.masses * (0.5 * st.diameters) ** 2
-    v, w = [], []
-    for s in states:
-        t_tr = two_temperatures(s.velocities, s.angular_velocities, st.masses, inertia).T_tr
-        if not t_tr > 0:
-            return {"species_reason": "no temperatures per species: a frame has T_tr = 0"}
-        v.append(s.velocities / np.sqrt(t_tr))
-        w.append(s.angular_velocities / np.sqrt(t_tr))
-    res = two_temperatures(np.stack(v), np.stack(w), st.masses, inertia)
-    # the per-species arrays are all set or all None (None: one species)
-    m, inert, counts = res.species_masses, res.species_inertia, res.species_counts
-    t_tr_k, t_rot_k = res.T_tr_species, res.T_rot_species
-    if m is None or inert is None or counts is None or t_tr_k is None or t_rot_k is None:
+def _species_temperatures(run: Run, th, ok, c_min: float) -> dict:
+    """T_tr and T_rot per species of a rough mixture from the thermo log's ``temperature_s``
+    and ``T_rotational_s`` columns (s the species of :func:`edmd.moments.species_of` over
+    diameter, mass and moment of inertia, which ThermoLog uses), on its rows with
+    c >= ``c_min``, each row in units of its own mixture T_tr (a cooling gas's rows are at
+    different temperatures; so scaled, they average to the stationary ratios of the cooling
+    state), with block errors: ``{"species": [...], "species_rows": ..., ...}``, or
+    ``{"species_reason": why not}``. The species' diameters and masses come from the first
+    trajectory frame."""
+    names = th.dtype.names
+    n_species = sum(1 for k in names if k.startswith("temperature_"))
+    if n_species < 2:
         return {"species_reason": "one species (one mass and moment of inertia)"}
-    if m.size > MAX_SPECIES:
+    if "T_rotational_0" not in names:
         return {
-            "species_reason": f"{m.size} kinds of particles (distinct "
+            "species_reason": "no temperatures per species: thermo.csv has no T_rotational_0 "
+            "column (written by an older edmd)"
+        }
+    if n_species > MAX_SPECIES:
+        return {
+            "species_reason": f"{n_species} kinds of particles (distinct diameters, "
             "masses and moments of inertia): temperatures per species "
             f"are given for mixtures of at most {MAX_SPECIES}"
         }
-    rows = [
-        {
-            "mass": float(m[k]),
-            "diameter": float(2.0 * np.sqrt(inert[k] / (q * m[k]))),
-            "count": int(counts[k]),
-            "T_translational_relative": float(t_tr_k[k]),
-            "T_rotational_relative": float(t_rot_k[k]),
-            "ratio": float(t_rot_k[k] / t_tr_k[k]),
+    try:
+        st = run.frames([0])[0]
+    except _Skip as e:
+        return {"species_reason": f"no species definitions: {e}"}
+    q = run.roughness.shape_factor(run.dim)
+    kinds, _, counts = species_of(
+        st.diameters, st.masses, q * st.masses * (0.5 * st.diameters) ** 2
+    )
+    if kinds.shape[0] != n_species:
+        return {
+            "species_reason": f"the first frame has {kinds.shape[0]} kinds of particles, "
+            f"thermo.csv {n_species}"
         }
-        for k in range(m.size)
-    ]
+    c = np.asarray(th["collisions_per_particle"], float)
+    t_mix = np.asarray(th["temperature"], float)
+    sel = ok & (c >= c_min) & (t_mix > 0)
+    if sel.sum() < 2:
+        return {"species_reason": "no temperatures per species: fewer than two late rows"}
+    rows = []
+    for s in range(n_species):
+        t_tr = np.asarray(th[f"temperature_{s}"], float)[sel] / t_mix[sel]
+        t_rot = np.asarray(th[f"T_rotational_{s}"], float)[sel] / t_mix[sel]
+        (a, a_err), (b, b_err) = _series_mean_err(t_tr), _series_mean_err(t_rot)
+        ratio = b / a
+        rows.append(
+            {
+                "mass": float(kinds[s, 1]),
+                "diameter": float(kinds[s, 0]),
+                "count": int(counts[s]),
+                "T_translational_relative": float(a),
+                "T_translational_relative_err": float(a_err),
+                "T_rotational_relative": float(b),
+                "T_rotational_relative_err": float(b_err),
+                "ratio": float(ratio),
+                "ratio_err": float(abs(ratio) * math.hypot(a_err / a, b_err / b)),
+            }
+        )
+    mixture = np.asarray(th["T_rotational"], float)[sel] / t_mix[sel]
     return {
         "species": rows,
-        "species_frames": len(idx),
-        "species_from_collisions_per_particle": float(c[idx[0]]),
-        "species_ratio": res.T_rot / res.T_tr,
+        "species_rows": int(sel.sum()),
+        "species_from_collisions_per_particle": float(c[sel][0]),
+        "species_ratio": float(_series_mean_err(mixture)[0]),
     }
 
 
@@ -1838,15 +1850,15 @@ def _two_temperatures_section(tt: dict, figs, caps) -> list:
         )
     ]
     if tt.get("species"):
-        n_f, c_f = tt["species_frames"], tt["species_from_collisions_per_particle"]
+        n_r, c_f = tt["species_rows"], tt["species_from_collisions_per_particle"]
         out.append(
             Section(
                 "Two temperatures per species (rough mixture)",
                 [
                     "T_tr = Σ m (v − V_cm)²/(d N_s) and T_rot = Σ I ω²/(f N_s) of each species "
                     "(one mass and moment of inertia; V_cm the mixture's), in units of the "
-                    "mixture's T_tr (each frame in its own), averaged over "
-                    f"{n_f} trajectory frame{'s' if n_f != 1 else ''} from c = {c_f:.3g} on; the "
+                    "mixture's T_tr (each row in its own), averaged over "
+                    f"{n_r} rows of thermo.csv from c = {c_f:.3g} on, with block errors; the "
                     f"mixture's T_rot / T_tr over them is {tt['species_ratio']:.4g}. In a cooling "
                     "mixture the species need not share one temperature."
                 ],
@@ -1867,9 +1879,9 @@ def _two_temperatures_section(tt: dict, figs, caps) -> list:
                             s["count"],
                             s["mass"],
                             s["diameter"],
-                            s["T_translational_relative"],
-                            s["T_rotational_relative"],
-                            s["ratio"],
+                            _pm(s["T_translational_relative"], s["T_translational_relative_err"]),
+                            _pm(s["T_rotational_relative"], s["T_rotational_relative_err"]),
+                            _pm(s["ratio"], s["ratio_err"]),
                         ]
                         for k, s in enumerate(tt["species"])
                     ],
