@@ -20,7 +20,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import edmd  # noqa: E402
+from edmd import dsmc, moments  # noqa: E402
 from edmd.analysis import theory  # noqa: E402
+from edmd.analysis.eos import block_average  # noqa: E402
 from edmd.analysis.profiles import profiles  # noqa: E402
 from edmd.rundir.movie import draw_snapshot  # noqa: E402
 
@@ -80,23 +82,46 @@ print(
     f"centre of mass at y = {bed.state.positions[:, 1].mean():.3g}"
 )
 
-# 3. White-noise heating: the steady temperature against kinetic theory, at several ε.
+# 3. White-noise heating: the steady temperature and the shape (a2) of the velocity
+# distribution against kinetic theory and DSMC of the Boltzmann equation, at several ε.
 rows = []
 for eps in (0.95, 0.9, 0.8, 0.7):
     st = edmd.State.random(2000, 2, packing_fraction=0.05, seed=3)
     gas = edmd.Simulation(st, eps, driving=edmd.WhiteNoise(strength=0.5, rate=20.0), seed=3)
     gas.run(collisions=int(60_000 * scale))
-    temps = [s.temperature for s in sample(gas, 20, collisions=int(4000 * scale) or 1)]
+    c0, t0 = gas.collisions, gas.time
+    snaps = sample(gas, int(100 * scale), collisions=2000)  # 2 collisions per particle apart
+    temps = [s.temperature for s in snaps]
+    a2, a2_err = block_average([moments.sonine_a2(s.velocities) for s in snaps], 10)
+    kicks = 20.0 / (2 * (gas.collisions - c0) / (2000 * (gas.time - t0)))  # per collision
+    # the Boltzmann equation with the same kicks per collision (homogeneous DSMC)
+    T_dsmc = dsmc.white_noise_temperature(1.0, eps, 2)
+    boltzmann = dsmc.homogeneous(
+        5000,
+        2,
+        eps,
+        collisions_per_particle=200 * scale,
+        driving=edmd.WhiteNoise(1.0, 1.0),
+        kick_rate=kicks * dsmc.collision_frequency(T_dsmc, 2),
+        seed=1,
+    )
+    b2, b2_err = block_average(boltzmann.after(20.0 * scale), 10)
     rows.append(
         (
             eps,
             np.mean(temps),
             np.std(temps, ddof=1) / np.sqrt(len(temps)),
             float(theory.white_noise_temperature(0.5, eps, 0.05, dim=2)),
+            a2,
+            a2_err,
+            b2,
+            b2_err,
+            float(theory.white_noise_a2(eps, 2, kicks)),
         )
     )
 rows = np.array(rows)
-fig, ax = plt.subplots(figsize=(5, 3.6), constrained_layout=True)
+fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
+ax = axes[0]
 ax.errorbar(rows[:, 0], rows[:, 1], rows[:, 2], fmt="o", label="edmd, N = 2000")
 e = np.linspace(0.65, 0.97, 50)
 ax.plot(
@@ -107,9 +132,22 @@ ax.set_ylabel("steady temperature")
 ax.set_yscale("log")
 ax.legend(fontsize=8)
 ax.set_title("white-noise heated gas, η = 0.05, ξ0² = 0.5", fontsize=9)
+ax = axes[1]
+ax.errorbar(rows[:, 0], rows[:, 4], rows[:, 5], fmt="o", label="edmd, N = 2000")
+ax.errorbar(
+    rows[:, 0] + 0.004, rows[:, 6], rows[:, 7], fmt="s", mfc="none", label="DSMC, same kicks"
+)
+ax.plot(e, theory.white_noise_a2(e, 2), "k-", label="first Sonine, white-noise limit")
+ax.plot(e, theory.sonine_a2_van_noije_ernst(e, 2), "k:", label="cooling state (vN–E)")
+ax.axhline(0.0, color="0.7", lw=0.8)
+ax.set_xlabel("restitution ε")
+ax.set_ylabel("Sonine coefficient a2")
+ax.legend(fontsize=7)
+ax.set_title("shape of the steady state", fontsize=9)
 fig.savefig(os.path.join(out, "white_noise.png"), dpi=120)
-for eps, t, err, th in rows:
+for eps, t, err, th, a2, a2_err, b2, b2_err, a2_th in rows:
     print(
         f"white noise, ε = {eps:.2f}: T = {t:.4g} ± {err:.2g}, theory {th:.4g} "
-        f"({100 * (t / th - 1):+.1f} %)"
+        f"({100 * (t / th - 1):+.1f} %); a2 = {a2:.4f} ± {a2_err:.4f}, DSMC {b2:.4f} ± "
+        f"{b2_err:.4f}, first Sonine with these kicks {a2_th:.4f}"
     )

@@ -85,7 +85,8 @@ def test_steady_state_a2_is_the_boltzmann_equations(dim, eta, rate):
     −0.0076 ± 0.0004. The engine sits 0.001–0.002 above DSMC in both (beyond 3σ in 2D):
     correlations that the Boltzmann equation leaves out, or the O(1/N) ones of the
     momentum-keeping pair kicks (in 3D N = 8000 gave −0.0059 ± 0.0005). The first-Sonine
-    value with these kicks (theory.white_noise_a2) is −0.0124 (2D) and −0.0074 (3D)."""
+    value with these kicks (theory.white_noise_a2, van Noije & Ernst's heated case) is −0.0124
+    (2D) and −0.0074 (3D): the engine is within ±0.003 plus 3σ of it too."""
     a2, err, kicks = _steady_state_a2(dim, 0.8, seed=5, snapshots=600, eta=eta, rate=rate)
     assert err < 0.002
     T = dsmc.white_noise_temperature(1.0, 0.8, dim)
@@ -105,6 +106,9 @@ def test_steady_state_a2_is_the_boltzmann_equations(dim, eta, rate):
         f"{theory.white_noise_a2(0.8, dim, kicks):.4f}"
     )
     assert abs(a2 - boltzmann) < 0.003 + 3 * math.hypot(err, boltzmann_err)
+    # and van Noije & Ernst's heated case (first Sonine, with these kicks), to the same ±0.003
+    # that the first-Sonine approximation itself needs (DSMC lies 10–15 % beyond it)
+    assert abs(a2 - theory.white_noise_a2(0.8, dim, kicks)) < 0.003 + 3 * err
     for hcs in (theory.sonine_a2_van_noije_ernst(0.8, dim), theory.sonine_a2_dsmc(0.8, dim)):
         assert abs(a2 - hcs) > 3 * err, (a2, err, hcs)
 

@@ -251,11 +251,13 @@ DEFAULT_SHELL = 0.5
 
 
 def default_resort_every(n: int) -> int:
-    """Collisions between re-sorts of the storage order (0: never): every 20 collisions per
-    particle from N = 10⁵ on, where the arrays outgrow the caches (an aged dilute gas of 2·10⁵
-    disks ran 11 % faster re-sorted; a re-sort of 10⁶ particles takes ≈ 0.5 s, ≈ 1 % of the
-    collisions between two), never below (benchmarks/RESULTS.md)."""
-    return 10 * n if n >= 100_000 else 0
+    """Collisions between re-sorts of the storage order (0: never): every 5 collisions per
+    particle from N = 10⁵ on, where the arrays outgrow the caches, never below. A dilute gas's
+    particles cross about three cells per collision, so its order decays within a few
+    collisions per particle: at 10⁶ disks and η = 0.05 re-sorting every 5 ran 5 % faster than
+    every 20 (every 2.5 lost again; a re-sort takes 0.07–0.5 s, the less the less has moved),
+    and 7 % at η = 0.3 (benchmarks/RESULTS.md)."""
+    return 5 * n // 2 if n >= 100_000 else 0
 
 
 def choose_scheme(n: int, dim: int, packing_fraction: float) -> str:
