@@ -61,7 +61,7 @@ print(
 )
 
 # 2. A vibrated bed: inelastic disks on a sawtooth (or sinusoidal) floor under gravity.
-st = edmd.State.random(1000, 2, box=[60.0, 120.0], seed=2, walls="y")
+st = edmd.State.random(2000, 2, box=[120.0, 120.0], seed=2, walls="y")
 floor = (
     edmd.SawtoothWall(speed=3.0)
     if wall_kind == "sawtooth"
