@@ -251,13 +251,17 @@ DEFAULT_SHELL = 0.5
 
 
 def default_resort_every(n: int) -> int:
-    """Collisions between re-sorts of the storage order (0: never): every 5 collisions per
-    particle from N = 10⁵ on, where the arrays outgrow the caches, never below. A dilute gas's
-    particles cross about three cells per collision, so its order decays within a few
-    collisions per particle: at 10⁶ disks and η = 0.05 re-sorting every 5 ran 5 % faster than
-    every 20 (every 2.5 lost again; a re-sort takes 0.07–0.5 s, the less the less has moved),
-    and 7 % at η = 0.3 (benchmarks/RESULTS.md)."""
-    return 5 * n // 2 if n >= 100_000 else 0
+    """Collisions between re-sorts of the storage order (0: never): none below N = 10⁵, where
+    the arrays fit the caches; every 20 collisions per particle from 10⁵ on (an aged dilute gas
+    of 2·10⁵ disks ran 11 % faster re-sorted); every 5 from 10⁶ on. A dilute gas's particles
+    cross about three cells per collision, so its order decays within a few collisions per
+    particle: at 10⁶ disks re-sorting every 5 ran 5 % faster than every 20 (median of eight
+    alternating pairs, η = 0.05 and 0.3; every 2.5 lost again), while at 10⁵ (2D η = 0.3) it
+    ran 5 % slower, the re-sort's cost (0.07–0.5 s at 10⁶, the less the less has moved) not
+    yet earned back (benchmarks/RESULTS.md)."""
+    if n >= 1_000_000:
+        return 5 * n // 2
+    return 10 * n if n >= 100_000 else 0
 
 
 def choose_scheme(n: int, dim: int, packing_fraction: float) -> str:
