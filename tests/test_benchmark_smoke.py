@@ -162,14 +162,16 @@ def test_rough_example_runs(tmp_path):
 
 
 def test_transport_example_runs(tmp_path):
-    """examples/transport.py (viscosity and conductivity against Enskog) runs end to end in its
-    quick mode, writes its figure, and lands near Enskog at the low densities it runs."""
+    """examples/transport.py (viscosity, conductivity and self-diffusion against Enskog) runs
+    end to end in its quick mode, writes its figure, and lands near Enskog at the low densities
+    it runs (self-diffusion above it, as dense hard spheres do: 1.08 and 1.20 measured)."""
     out = _run_example("transport.py", tmp_path)
     assert (tmp_path / "transport.png").stat().st_size > 10_000
     rows = _rows(out, ("0.10", "0.25"))
     assert len(rows) == 2, out
-    for row in rows:  # "eta  visc ± err  ratio ± err  cond ± err  ratio ± err"
+    for row in rows:  # "eta  visc ± err  ratio ± err  cond ± err  ratio ± err  D/D_E ± err (YH)"
         assert abs(float(row[4]) - 1) < 0.25 and abs(float(row[10]) - 1) < 0.25, out
+        assert 1.0 < float(row[13]) < 1.4, out
 
 
 def test_sheared_example_runs(tmp_path):

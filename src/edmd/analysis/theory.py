@@ -497,7 +497,9 @@ def enskog_self_diffusion(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3
     exceed D_E at higher density through correlated (ring) collisions: by ≈ 26 % at
     n σ³ = 0.5 (η = 0.26; :func:`mean_free_time`'s Lue value D = 0.247 against D_E = 0.196),
     the well-known enhancement of Alder, Gass & Wainwright (J. Chem. Phys. 53, 3813 (1970));
-    measured here 3–4 % at η = 0.05 and 8 % at η = 0.1 (tests/analysis/test_transport.py). In
+    measured here 3–4 % at η = 0.05 and 8 % at η = 0.1 in boxes of 800–1000 spheres
+    (tests/analysis/test_transport.py), 6 % and 14 % with the periodic box's own correction
+    (Yeh & Hummer; examples/transport.py). In
     2D the velocity autocorrelation's 1/t tail makes the measured D grow slowly
     (logarithmically) with the box and the time it is measured over."""
     d = _dim(dim)
