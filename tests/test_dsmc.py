@@ -106,7 +106,8 @@ def test_white_noise_a2_against_first_sonine_theory(dim):
     and lies 10–15 % beyond the first-Sonine value, as the cooling state's DSMC a2 lies beyond
     van Noije–Ernst's. Measured (seed 1): −0.0148 ± 0.0006 (2D; theory −0.0135), −0.0099 ±
     0.0005 (3D; −0.0087). Finite kicks (the engine's; K = 15 kicks per collision in 3D)
-    shift it up: −0.0075 ± 0.0003 against the theory's −0.0074 with δ."""
+    shift it up: −0.0075 ± 0.0003 against the theory's −0.0074 with δ; with K = 5 the shift
+    is the δ-correction's within 30 %."""
     run = dsmc.homogeneous(
         20000, dim, 0.8, collisions_per_particle=300, driving=edmd.WhiteNoise(1.0, 1.0), seed=1
     )
@@ -116,3 +117,23 @@ def test_white_noise_a2_against_first_sonine_theory(dim):
     assert abs(a2 / first_sonine - 1.15) < 0.15 + 3 * err / abs(first_sonine)
     # and not the cooling state's
     assert abs(a2 - theory.sonine_a2_dsmc(0.8, dim)) > 5 * err
+    # finite kicks, 5 per collision: the shift of a2 from the white-noise limit is the theory's
+    # δ-correction's within 30 % (measured: +0.0065 ± 0.0008 against +0.0069 in 2D,
+    # +0.0038 ± 0.0007 against +0.0037 in 3D; seed 4 gave +0.0064 and +0.0045)
+    T = dsmc.white_noise_temperature(1.0, 0.8, dim)
+    kicked = dsmc.homogeneous(
+        20000,
+        dim,
+        0.8,
+        collisions_per_particle=300,
+        driving=edmd.WhiteNoise(1.0, 1.0),
+        kick_rate=5.0 * dsmc.collision_frequency(T, dim),
+        seed=1,
+    )
+    b2, b2_err = block_average(kicked.after(30.0), 20)
+    shift, shift_err = b2 - a2, math.hypot(err, b2_err)
+    expected = theory.white_noise_a2(0.8, dim, 5.0) - first_sonine
+    print(
+        f"5 kicks per collision: a2 = {b2:.4f} ± {b2_err:.4f}, shift {shift:.4f} ({expected:.4f})"
+    )
+    assert abs(shift / expected - 1) < 0.3 + 3 * shift_err / expected

@@ -671,7 +671,9 @@ def white_noise_a2(eps, dim, kicks_per_collision=None):
     32(d+2)(1 − ε) (tested). A kick of Gaussian Δv (variance s² = ξ0²/λ per component) raises
     ⟨v⁴⟩ by 2(d+2) s² ⟨v²⟩ + d(d+2) s⁴: the second term, absent in the white-noise limit, adds
     the fraction δ = s²/(2T) = ζ/(2λ) to the heating of ⟨v⁴⟩ and makes a2 less negative
-    (at ε = 0.8, K = 15 in 3D: −0.0074 against −0.0087).
+    (at ε = 0.8, K = 15 in 3D: −0.0074 against −0.0087). DSMC with K = 5 checks the shift:
+    +0.0065 ± 0.0008 (2D) and +0.0038 ± 0.0007 (3D) against +0.0069 and +0.0037 here
+    (tests/test_dsmc.py).
 
     Like the cooling state's formula it underestimates |a2|: homogeneous DSMC
     (:func:`edmd.dsmc.homogeneous`, 2 × 10⁴ particles) gives −0.0148 ± 0.0006 (2D) and
