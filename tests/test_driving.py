@@ -82,9 +82,11 @@ def test_steady_state_a2_is_the_boltzmann_equations(dim, eta, rate):
     state's a2 (theory.sonine_a2_van_noije_ernst, theory.sonine_a2_dsmc). Measured: 2D
     η = 0.01 −0.0123 ± 0.0011 and −0.0121 ± 0.0009 (seeds 5, 6) against DSMC −0.0138 ± 0.0006;
     3D η = 0.05 −0.0050 ± 0.0010 (seed 5) and −0.0065 ± 0.0004 (2400 snapshots) against
-    −0.0076 ± 0.0004. The engine sits 0.001–0.002 above DSMC in both (beyond 3σ in 2D):
-    correlations that the Boltzmann equation leaves out, or the O(1/N) ones of the
-    momentum-keeping pair kicks (in 3D N = 8000 gave −0.0059 ± 0.0005). The first-Sonine
+    −0.0076 ± 0.0004. The engine sits 0.001–0.002 above DSMC in both (beyond 3σ in 2D): the
+    density's velocity correlations, which the Boltzmann equation leaves out. At η = 0.002 (2D,
+    the same kicks, N = 2000) the engine gives −0.0138 ± 0.0010 and −0.0157 ± 0.0007 (seeds 6,
+    5), DSMC's values; the pair kicks' O(1/N) correlations are not it (in 3D N = 8000 gave
+    −0.0059 ± 0.0005). The first-Sonine
     value with these kicks (theory.white_noise_a2, van Noije & Ernst's heated case) is −0.0124
     (2D) and −0.0074 (3D): the engine is within ±0.003 plus 3σ of it too."""
     a2, err, kicks = _steady_state_a2(dim, 0.8, seed=5, snapshots=600, eta=eta, rate=rate)
