@@ -95,14 +95,13 @@ for eps in (0.95, 0.9, 0.8, 0.7):
     a2, a2_err = block_average([moments.sonine_a2(s.velocities) for s in snaps], 10)
     kicks = 20.0 / (2 * (gas.collisions - c0) / (2000 * (gas.time - t0)))  # per collision
     # the Boltzmann equation with the same kicks per collision (homogeneous DSMC)
-    T_dsmc = dsmc.white_noise_temperature(1.0, eps, 2)
     boltzmann = dsmc.homogeneous(
         5000,
         2,
         eps,
         collisions_per_particle=200 * scale,
         driving=edmd.WhiteNoise(1.0, 1.0),
-        kick_rate=kicks * dsmc.collision_frequency(T_dsmc, 2),
+        kick_rate=dsmc.kick_rate(kicks, 1.0, eps, 2),
         seed=1,
     )
     b2, b2_err = block_average(boltzmann.after(20.0 * scale), 10)

@@ -62,8 +62,8 @@ YEH_HUMMER_XI = 2.837297
 
 
 def measure(eta: float):
-    """η and λ (a TransportResult) and the self-diffusion coefficient with its error of an
-    elastic gas of spheres (or disks) at packing fraction ``eta`` (T = 1), one run."""
+    """η and λ (a TransportResult), the self-diffusion coefficient with its error and the box
+    side of an elastic gas of spheres (or disks) at packing fraction ``eta`` (T = 1), one run."""
     state = edmd.State.random(N, DIM, packing_fraction=eta, seed=1)
     tau = float(theory.mean_free_time(eta, 1.0, dim=DIM))
     sim = edmd.Simulation(state, transport=True)
@@ -77,7 +77,8 @@ def measure(eta: float):
     fit = structure.diffusion_coefficient(
         x, np.arange(len(x)) * 5 * tau, t_min=10 * tau, t_max=100 * tau, blocks=8
     )
-    return transport.from_log(log, fit_range=(10 * tau, 30 * tau)), fit.D, fit.D_err
+    r = transport.from_log(log, fit_range=(10 * tau, 30 * tau))
+    return r, fit.D, fit.D_err, float(state.box[0])
 
 
 rows = []
@@ -86,11 +87,10 @@ print(
     "D/D_E" + ("  (Yeh-Hummer)" if DIM == 3 else "")
 )
 for eta in ETAS:
-    r, diff, diff_err = measure(eta)
+    r, diff, diff_err, box = measure(eta)
     visc = float(theory.enskog_shear_viscosity(eta, r.temperature, dim=DIM))
     cond = float(theory.enskog_thermal_conductivity(eta, r.temperature, dim=DIM))
     d_e = float(theory.enskog_self_diffusion(eta, r.temperature, dim=DIM))
-    box = (N / float(theory.number_density(eta, 1.0, DIM))) ** (1 / DIM)
     # in 3D, the box's hydrodynamic drag on a diffusing particle, with the measured viscosity
     corrected = diff + (
         YEH_HUMMER_XI * r.temperature / (6 * np.pi * r.viscosity * box) if DIM == 3 else 0.0

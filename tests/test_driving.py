@@ -91,14 +91,13 @@ def test_steady_state_a2_is_the_boltzmann_equations(dim, eta, rate):
     (2D) and −0.0074 (3D): the engine is within ±0.003 plus 3σ of it too."""
     a2, err, kicks = _steady_state_a2(dim, 0.8, seed=5, snapshots=600, eta=eta, rate=rate)
     assert err < 0.002
-    T = dsmc.white_noise_temperature(1.0, 0.8, dim)
     run = dsmc.homogeneous(
         20000,
         dim,
         0.8,
         collisions_per_particle=300,
         driving=edmd.WhiteNoise(1.0, 1.0),
-        kick_rate=kicks * dsmc.collision_frequency(T, dim),
+        kick_rate=dsmc.kick_rate(kicks, 1.0, 0.8, dim),
         seed=1,
     )
     boltzmann, boltzmann_err = block_average(run.after(30.0), 20)

@@ -67,6 +67,9 @@ def test_heated_gas_settles_at_the_balance_of_noise_and_cooling(dim):
         expected * (1 + 3 * a2 / 16) ** (2 / 3), rel=1e-12
     )
     assert dsmc.collision_frequency(T, dim) == pytest.approx(_omega(T, dim), rel=1e-12)
+    assert dsmc.kick_rate(7.0, xi, eps, dim) == pytest.approx(
+        7.0 * _omega(dsmc.white_noise_temperature(xi, eps, dim), dim), rel=1e-12
+    )
     assert abs(T - expected) < 4 * T_err + 0.002 * expected
 
 
@@ -120,14 +123,13 @@ def test_white_noise_a2_against_first_sonine_theory(dim):
     # finite kicks, 5 per collision: the shift of a2 from the white-noise limit is the theory's
     # δ-correction's within 30 % (measured: +0.0065 ± 0.0008 against +0.0069 in 2D,
     # +0.0038 ± 0.0007 against +0.0037 in 3D; seed 4 gave +0.0064 and +0.0045)
-    T = dsmc.white_noise_temperature(1.0, 0.8, dim)
     kicked = dsmc.homogeneous(
         20000,
         dim,
         0.8,
         collisions_per_particle=300,
         driving=edmd.WhiteNoise(1.0, 1.0),
-        kick_rate=5.0 * dsmc.collision_frequency(T, dim),
+        kick_rate=dsmc.kick_rate(5.0, 1.0, 0.8, dim),
         seed=1,
     )
     b2, b2_err = block_average(kicked.after(30.0), 20)

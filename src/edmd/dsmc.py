@@ -46,7 +46,13 @@ from .driving import WhiteNoise
 from .errors import InvalidParameterError
 from .moments import kinetic_temperature, sonine_a2
 
-__all__ = ["DSMCRun", "collision_frequency", "homogeneous", "white_noise_temperature"]
+__all__ = [
+    "DSMCRun",
+    "collision_frequency",
+    "homogeneous",
+    "kick_rate",
+    "white_noise_temperature",
+]
 
 #: the cooling run's floor of T before a rescaling
 _T_FLOOR = 1e-6
@@ -60,9 +66,17 @@ def collision_frequency(temperature: float, dim: int) -> float:
 
 def white_noise_temperature(strength: float, restitution: float, dim: int) -> float:
     """The steady T of white noise ξ0² = ``strength`` in this module's units, Maxwellian
-    (a2 = 0): ξ0² = ((1 − ε²)/d) ω(T) T. A kick rate λ is then about
-    K · :func:`collision_frequency` (T) for K kicks per collision."""
+    (a2 = 0): ξ0² = ((1 − ε²)/d) ω(T) T (:func:`kick_rate` turns kicks per collision into a
+    rate at it)."""
     return (dim * strength / (collision_frequency(1.0, dim) * (1.0 - restitution**2))) ** (2 / 3)
+
+
+def kick_rate(kicks_per_collision: float, strength: float, restitution: float, dim: int) -> float:
+    """The ``kick_rate`` of :func:`homogeneous` that gives K = ``kicks_per_collision`` kicks per
+    collision in the steady state of white noise ``strength`` (at its Maxwellian T), e.g. the
+    K = λ/ω measured in an engine run that DSMC is to mirror."""
+    temperature = white_noise_temperature(strength, restitution, dim)
+    return kicks_per_collision * collision_frequency(temperature, dim)
 
 
 @dataclass(frozen=True)

@@ -418,54 +418,48 @@ def _run_writers(out_dir: str, config: Config, n: int, saved: dict | None = None
     exactly, appending to the files it has cut back to the checkpoint."""
     rec = config.record
     saved = saved or {}
-    th = saved.get("thermo", {})
+
+    def schedule(name: str, per_particle: float) -> Every:
+        """Writer ``name``'s instants: every ``per_particle`` collisions per particle, from
+        where the checkpoint's runner state left it (the start on a fresh run)."""
+        return Every(
+            collisions=per_particle_to_collisions(per_particle, n),
+            start=int(saved.get(name, {}).get("next", 0)),
+        )
+
+    def rows(name: str) -> int:
+        return int(saved.get(name, {}).get("rows", 0))
+
     writers: dict[str, Observer] = {
         "thermo": ThermoCSVWriter(
             os.path.join(out_dir, THERMO_FILE),
-            Every(
-                collisions=per_particle_to_collisions(rec.thermo_every, n),
-                start=int(th.get("next", 0)),
-            ),
-            rows=int(th.get("rows", 0)),
-            state=th,
+            schedule("thermo", rec.thermo_every),
+            rows=rows("thermo"),
+            state=saved.get("thermo", {}),
         )
     }
-    sn = saved.get("snapshots", {})
-    snapshots = None
-    if rec.snapshot_every > 0:
-        snapshots = Every(
-            collisions=per_particle_to_collisions(rec.snapshot_every, n),
-            start=int(sn.get("next", 0)),
-        )
     writers["snapshots"] = GSDWriter(
         os.path.join(out_dir, TRAJECTORY_FILE),
-        snapshots,
+        schedule("snapshots", rec.snapshot_every) if rec.snapshot_every > 0 else None,
         mode="a" if saved else "w",
-        frames=int(sn.get("frames", 0)),
+        frames=int(saved.get("snapshots", {}).get("frames", 0)),
         boundaries=config.boundary.boundaries(),
         gravity=config.boundary.gravity or None,
         inertia=_inertia_of(config),
     )
     if rec.subbox_sides:
-        sb = saved.get("subbox", {})
         writers["subbox"] = SubBoxCSVWriter(
             os.path.join(out_dir, SUBBOX_FILE),
-            Every(
-                collisions=per_particle_to_collisions(rec.subbox_every, n),
-                start=int(sb.get("next", 0)),
-            ),
+            schedule("subbox", rec.subbox_every),
             rec.subbox_sides,
-            rows=int(sb.get("rows", 0)),
+            rows=rows("subbox"),
         )
     if config.boundary.shear_rate:
-        sh = saved.get("shear", {})
+        # the shear table's rows come at the thermo instants
         writers["shear"] = ShearCSVWriter(
             os.path.join(out_dir, SHEAR_FILE),
-            Every(
-                collisions=per_particle_to_collisions(rec.thermo_every, n),
-                start=int(sh.get("next", 0)),
-            ),
-            rows=int(sh.get("rows", 0)),
+            schedule("shear", rec.thermo_every),
+            rows=rows("shear"),
         )
     return writers
 
