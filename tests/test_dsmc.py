@@ -87,6 +87,79 @@ def test_runs_repeat_and_refuse_bad_input():
         dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, kick_rate=5.0)
     with pytest.raises(InvalidParameterError, match="only with edmd.WhiteNoise"):
         dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, driving=edmd.Andersen(1.0, 1.0))
+    with pytest.raises(InvalidParameterError, match="spin_temperature must be positive"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, roughness=0.5, spin_temperature=0)
+    with pytest.raises(InvalidParameterError, match="tangential restitution beta"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, roughness=1.5)
+
+
+# ------------------------------------------------------------------------------ rough particles
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_perfectly_rough_elastic_collisions_keep_energy_and_reach_equipartition(dim):
+    """β = ε = 1 loses nothing: d T_tr + f T_rot stays (f = 1 in 2D, 3 in 3D) while the spins,
+    started cold, take their share, T_rot = T_tr."""
+    f = 1 if dim == 2 else 3
+    run = dsmc.homogeneous(
+        2000, dim, 1.0, collisions_per_particle=40, roughness=1.0, spin_temperature=0.3, seed=1
+    )
+    energy = dim * run.temperature + f * run.rotational_temperature
+    assert np.allclose(energy, energy[0], rtol=1e-12, atol=0)
+    assert run.temperature_ratio[0] == pytest.approx(0.3, rel=0.1)
+    ratio, err = block_average(run.temperature_ratio[run.c >= 10], 5)
+    assert abs(ratio - 1.0) < 4 * err + 0.005
+    # and the smooth run has no spins to report
+    smooth = dsmc.homogeneous(200, dim, 1.0, collisions_per_particle=1, seed=1)
+    assert smooth.rotational_temperature is None and smooth.temperature_ratio is None
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rough_limits_are_the_smooth_and_constant_models(dim):
+    """β = −1 never touches the spins and moves the velocities exactly as the smooth run
+    does; Walton's model with μ = 0 is smooth, and with a huge μ it is the constant β0."""
+    kw = dict(collisions_per_particle=5, seed=4)
+    smooth = dsmc.homogeneous(500, dim, 0.8, **kw)
+    for model in (-1.0, edmd.Walton(friction=0.0, beta=0.5)):
+        run = dsmc.homogeneous(500, dim, 0.8, roughness=model, **kw)
+        assert np.array_equal(run.temperature, smooth.temperature)
+        assert np.array_equal(run.a2, smooth.a2)
+        assert np.all(run.rotational_temperature == run.rotational_temperature[0])
+    constant = dsmc.homogeneous(500, dim, 0.8, roughness=0.5, **kw)
+    sticking = dsmc.homogeneous(500, dim, 0.8, roughness=edmd.Walton(friction=1e12, beta=0.5), **kw)
+    assert np.array_equal(constant.rotational_temperature, sticking.rotational_temperature)
+    assert np.array_equal(constant.a11, sticking.a11)
+    # and a finite μ slides some collisions: less exchange with the spins than β0 alone
+    sliding = dsmc.homogeneous(500, dim, 0.8, roughness=edmd.Walton(friction=0.1, beta=0.5), **kw)
+    assert not np.array_equal(constant.rotational_temperature, sliding.rotational_temperature)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rough_cooling_state_cools_at_the_two_temperature_rate(dim):
+    """In the two-temperature cooling state both temperatures decay at the Maxwellian theory's
+    rate per collision, (a_tt − a_tr r)/d (within 1.5 %; the distributions are not Gaussian,
+    a2_rot ≈ 0.08 at ε = 0.9, β = 0.5), and the ratio stays below the theory's by 1–3 %, as
+    the engine's does (tests/test_rough.py)."""
+    eps, beta = 0.9, 0.5
+    r0 = theory.rough_hcs_temperature_ratio(eps, beta, dim)
+    run = dsmc.homogeneous(
+        10000,
+        dim,
+        eps,
+        collisions_per_particle=30,
+        roughness=beta,
+        spin_temperature=r0,
+        sample_every=0.5,
+        seed=5,
+    )
+    keep = run.c >= 10
+    zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
+    for temperature in (run.temperature, run.rotational_temperature):
+        slope = -np.polyfit(run.c[keep], np.log(temperature[keep]), 1)[0]
+        assert slope == pytest.approx(zeta, rel=0.015)
+    ratio = run.temperature_ratio[keep].mean()
+    assert 0.005 < 1 - ratio / r0 < 0.04
+    assert 0.05 < run.a2_rotational[keep].mean() < 0.12
 
 
 @pytest.mark.slow

@@ -3,12 +3,13 @@ oracle (edmd.reference) and its conservation laws, smooth runs unchanged, spins 
 in checkpoints, and the two-temperature physics against kinetic theory."""
 
 import hashlib
+import math
 
 import numpy as np
 import pytest
 
 import edmd
-from edmd import reference
+from edmd import dsmc, reference
 from edmd import roughness as R
 from edmd.analysis import rotation, theory
 from edmd.engine import collide as C
@@ -545,10 +546,12 @@ def test_perfectly_rough_elastic_gas_reaches_equipartition(dim):
 
 def hcs_ratio(dim, eps, beta, n, eta, c_lo, c_hi, replicas):
     """T_rot/T_tr in the homogeneous cooling state, averaged over c in [c_lo, c_hi] and over
-    replicas (mean and standard error over replicas), and −d ln T_tr/dc likewise. A dilute
-    gas in a small box (about 10 mean free paths), which stays homogeneous that long."""
+    replicas (mean and standard error over replicas), −d ln T_tr/dc likewise, and the
+    cumulants (a2_tr, a2_rot, a11) averaged over the same samples and replicas. A dilute gas in
+    a small box (about 10 mean free paths), which stays homogeneous that long; spins drawn at
+    the Maxwellian theory's ratio, as :func:`dsmc_hcs` draws them."""
     r0 = theory.rough_hcs_temperature_ratio(eps, beta, dim)
-    ratios, rates = [], []
+    ratios, rates, cumulants = [], [], []
     for rep in range(replicas):
         state = edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=100 + rep)
         model = R.ConstantRoughness(beta)
@@ -560,52 +563,94 @@ def hcs_ratio(dim, eps, beta, n, eta, c_lo, c_hi, replicas):
         )
         sim = edmd.Simulation(state, restitution=eps, roughness=model, rescale_every=5 * n)
         sim.run(collisions=int(c_lo * n / 2))
-        c, t_tr, t_rot = [], [], []
+        c, t_tr, t_rot, moments = [], [], [], []
         while sim.collisions_per_particle < c_hi:
             sim.run(collisions=n // 4)
             c.append(sim.collisions_per_particle)
             # true temperatures: the rescaling changes only the engine's units
             t_tr.append(sim.translational_temperature)
             t_rot.append(sim.rotational_temperature)
+            snap = rotation.two_temperatures(
+                sim.velocities, sim.angular_velocities, 1.0, sim.moments_of_inertia
+            )
+            moments.append((snap.a2_tr, snap.a2_rot, snap.a11))
         ratios.append(np.mean(np.array(t_rot) / np.array(t_tr)))
         rates.append(-np.polyfit(c, np.log(t_tr), 1)[0])
+        cumulants.append(np.mean(moments, axis=0))
     ratios, rates = np.array(ratios), np.array(rates)
     return (
         ratios.mean(),
         ratios.std(ddof=1) / np.sqrt(replicas),
         rates.mean(),
         rates.std(ddof=1) / np.sqrt(replicas),
+        np.mean(cumulants, axis=0),
     )
 
 
+def dsmc_hcs(dim, eps, beta, c_lo, c_hi, seeds, n=10000):
+    """The same averages from the Boltzmann equation (edmd.dsmc, rough): T_rot/T_tr over c in
+    [c_lo, c_hi] (mean and standard error over seeds) and the cumulants (a2_tr, a2_rot, a11),
+    from the same start (Maxwellian, spins at the Maxwellian theory's ratio), so that the same
+    stretch of the relaxation is averaged."""
+    r0 = theory.rough_hcs_temperature_ratio(eps, beta, dim)
+    ratios, cumulants = [], []
+    for seed in range(seeds):
+        run = dsmc.homogeneous(
+            n,
+            dim,
+            eps,
+            collisions_per_particle=c_hi,
+            roughness=beta,
+            spin_temperature=r0,
+            sample_every=0.25,
+            seed=seed,
+        )
+        sel = run.c >= c_lo
+        ratios.append(run.temperature_ratio[sel].mean())
+        cumulants.append([x[sel].mean() for x in (run.a2, run.a2_rotational, run.a11)])
+    ratios = np.array(ratios)
+    return ratios.mean(), ratios.std(ddof=1) / np.sqrt(seeds), np.mean(cumulants, axis=0)
+
+
 #: the measured HCS ratio lies up to 6 % below the Maxwellian theory (the velocity and spin
-#: distributions are not Gaussian; measured for the (ε, β) below: −5.6 … +0.6 %), while the
-#: cooling rate per collision agrees within 1 %
+#: distributions are not Gaussian: DSMC of the Boltzmann equation lies as far below it,
+#: −4.6 … +0.7 %, for the (ε, β) below), while the cooling rate per collision agrees within 1 %
 HCS_TOL = 0.07
 RATE_TOL = 0.03
+#: the engine's ratio against DSMC's (the same window of c from the same start): within 3
+#: standard errors plus this, for the gas at η = 0.02 in a box of about 10 mean free paths;
+#: measured −2.6 … +1.8 % for the (ε, β) below (3D within 0.8 %)
+DSMC_TOL = 0.015
+#: the cumulants a2_tr, a2_rot and a11 of the engine's gas against DSMC's: measured within
+#: 0.010, 0.021 and 0.019 (2D, N = 500: noisier) and 0.004, 0.015, 0.002 (3D), where a2_rot
+#: itself is 0.03–0.16 and a11 up to 0.10
+CUMULANT_TOL = 0.03
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_hcs_temperature_ratio_against_maxwellian_theory(dim):
+def check_hcs(dim, eps, beta, replicas):
     n = 500 if dim == 2 else 1000
-    eps, beta = 0.9, 0.5
-    r, r_err, rate, _ = hcs_ratio(dim, eps, beta, n, 0.02, 5, 25, 6)
+    r, r_err, rate, _, cumulants = hcs_ratio(dim, eps, beta, n, 0.02, 5, 25, replicas)
     r_th = theory.rough_hcs_temperature_ratio(eps, beta, dim)
-    assert r_err < 0.02 * r_th
     assert abs(r / r_th - 1) < HCS_TOL
     zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
     assert abs(rate / zeta - 1) < RATE_TOL
+    r_dsmc, r_dsmc_err, cumulants_dsmc = dsmc_hcs(dim, eps, beta, 5, 25, 4)
+    assert abs(r - r_dsmc) < 3 * math.hypot(r_err, r_dsmc_err) + DSMC_TOL * r_dsmc
+    assert np.all(np.abs(cumulants - cumulants_dsmc) < CUMULANT_TOL)
+    return r, r_err, cumulants, cumulants_dsmc
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hcs_temperature_ratio_against_maxwellian_theory_and_dsmc(dim):
+    eps, beta = 0.9, 0.5
+    r, r_err, _, _ = check_hcs(dim, eps, beta, 6)
+    assert r_err < 0.02 * theory.rough_hcs_temperature_ratio(eps, beta, dim)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("eps,beta", [(0.9, 0.0), (0.8, 0.5), (0.95, -0.5), (0.7, 0.9)])
-def test_hcs_temperature_ratio_against_maxwellian_theory_more(dim, eps, beta):
-    n = 500 if dim == 2 else 1000
-    r, _, rate, _ = hcs_ratio(dim, eps, beta, n, 0.02, 5, 25, 12)
-    r_th = theory.rough_hcs_temperature_ratio(eps, beta, dim)
-    assert abs(r / r_th - 1) < HCS_TOL
-    zeta = theory.rough_hcs_cooling_rate_per_collision(eps, beta, dim)
-    assert abs(rate / zeta - 1) < RATE_TOL
+def test_hcs_temperature_ratio_against_maxwellian_theory_and_dsmc_more(dim, eps, beta):
+    check_hcs(dim, eps, beta, 12)
 
 
 def test_random_states_can_spin():

@@ -44,7 +44,8 @@ from numba import njit
 
 from .driving import WhiteNoise
 from .errors import InvalidParameterError
-from .moments import kinetic_temperature, sonine_a2
+from .moments import kinetic_temperature, sonine_a2, spin_cumulants
+from .roughness import RoughnessModel, Walton, as_roughness
 
 __all__ = [
     "DSMCRun",
@@ -84,7 +85,10 @@ class DSMCRun:
     """Samples of a homogeneous DSMC run: at each sample the collisions per particle c
     (= 2 C/N), the time (NaN for a freely cooling run, which rescales), T and a2, and the
     majorant's updates (how often a pair was faster than G; then G grew, a bias of that
-    order)."""
+    order). ``temperature`` is the translational T_tr = ⟨c²⟩/d. A rough run (``roughness``
+    given) also samples T_rot = q ⟨s²⟩/f (s = (σ/2) ω, f = 1 in 2D and 3 in 3D), the spins' a2
+    and the velocity–spin cumulant a11 (:func:`edmd.moments.spin_cumulants`); None when
+    smooth."""
 
     dim: int
     n: int
@@ -94,10 +98,20 @@ class DSMCRun:
     temperature: np.ndarray
     a2: np.ndarray
     majorant_updates: int
+    rotational_temperature: np.ndarray | None = None
+    a2_rotational: np.ndarray | None = None
+    a11: np.ndarray | None = None
 
     def after(self, c_min: float) -> np.ndarray:
         """The a2 samples from c ≥ ``c_min`` (the steady or scaling state)."""
         return self.a2[self.c >= c_min]
+
+    @property
+    def temperature_ratio(self) -> np.ndarray | None:
+        """T_rot/T_tr at each sample (None when smooth)."""
+        if self.rotational_temperature is None:
+            return None
+        return self.rotational_temperature / self.temperature
 
 
 @njit(cache=True)
@@ -168,10 +182,65 @@ def _majorant(v):
 
 
 @njit(cache=True)
-def _run(v, touched, clock, eps, xi, kick_rate, collisions, state):
+def _spin_kick(i, j, v, s, e, g, gn, eps, roughness, dim):
+    """The tangential part of a rough collision of i and j (normal ê, relative velocity g,
+    gn = g·ê < 0), spins s = (σ/2) ω in velocity units (one column in 2D, three in 3D): the
+    contact velocity g_c = g − (s_i + s_j) × ê has tangential part g_t, which becomes −β g_t
+    through v_i −= η_t g_t, v_j += η_t g_t and s_i, s_j += (η_t/q) ê × g_t, with
+    η_t = q (1 + β)/(2 (1 + q)) (the engine's rule, edmd.engine.collide.collide_rough, with
+    equal masses and diameters). ``roughness`` = [rough, β0, q, μ, Walton's model or not]."""
+    q = roughness[2]
+    if dim == 2:
+        w = s[i, 0] + s[j, 0]
+        t0 = g[0] + w * e[1] - gn * e[0]
+        t1 = g[1] - w * e[0] - gn * e[1]
+        t2 = 0.0
+    else:
+        w0, w1, w2 = s[i, 0] + s[j, 0], s[i, 1] + s[j, 1], s[i, 2] + s[j, 2]
+        t0 = g[0] - (w1 * e[2] - w2 * e[1]) - gn * e[0]
+        t1 = g[1] - (w2 * e[0] - w0 * e[2]) - gn * e[1]
+        t2 = g[2] - (w0 * e[1] - w1 * e[0]) - gn * e[2]
+    tt = t0 * t0 + t1 * t1 + t2 * t2
+    beta = roughness[1]
+    if roughness[4] != 0.0 and tt > 0.0:
+        # Walton's Coulomb bound (edmd.roughness.Walton): slide when sticking needs more
+        # tangential impulse than μ times the normal one (written out here, not imported from
+        # the engine: Numba's cache of this file would not see an edit there)
+        beta = min(
+            beta, -1.0 + roughness[3] * (1.0 + eps) * (1.0 + 1.0 / q) * abs(gn) / math.sqrt(tt)
+        )
+    h = q * (1.0 + beta) / (2.0 * (1.0 + q))
+    v[i, 0] -= h * t0
+    v[j, 0] += h * t0
+    v[i, 1] -= h * t1
+    v[j, 1] += h * t1
+    k = h / q
+    if dim == 2:
+        dz = k * (e[0] * t1 - e[1] * t0)
+        s[i, 0] += dz
+        s[j, 0] += dz
+        return
+    v[i, 2] -= h * t2
+    v[j, 2] += h * t2
+    d0 = k * (e[1] * t2 - e[2] * t1)
+    d1 = k * (e[2] * t0 - e[0] * t2)
+    d2 = k * (e[0] * t1 - e[1] * t0)
+    s[i, 0] += d0
+    s[j, 0] += d0
+    s[i, 1] += d1
+    s[j, 1] += d1
+    s[i, 2] += d2
+    s[j, 2] += d2
+
+
+@njit(cache=True)
+def _run(v, s, touched, clock, eps, roughness, xi, kick_rate, collisions, state):
     """Run until ``collisions`` more collisions. ``clock`` = [t, G, next kick time];
-    ``state`` = [majorant updates]. Continuous noise if kick_rate is 0, discrete kicks else."""
+    ``state`` = [majorant updates]; ``s`` the spins and ``roughness`` as for
+    :func:`_spin_kick` (smooth: ``roughness[0]`` = 0 and ``s`` is not touched). Continuous
+    noise if kick_rate is 0, discrete kicks else (on the velocities only)."""
     n, dim = v.shape
+    rough = roughness[0] != 0.0
     cd = 2.0 if dim == 2 else math.pi
     t, big = clock[0], clock[1]
     next_kick = clock[2]
@@ -212,6 +281,10 @@ def _run(v, touched, clock, eps, xi, kick_rate, collisions, state):
         for a in range(dim):
             v[i, a] -= f * e[a]
             v[j, a] += f * e[a]
+        if rough:
+            # g is the relative velocity before the normal kick: its tangential part is the
+            # same after it
+            _spin_kick(i, j, v, s, e, g, gn, eps, roughness, dim)
         done += 1
     clock[0], clock[1], clock[2] = t, big, next_kick
 
@@ -222,6 +295,14 @@ def _catch_up_all(v, touched, t, xi):
         _catch_up(i, t, v, touched, xi, v.shape[1])
 
 
+def _spin_moments(v, s, q, dim):
+    """T_rot and the cumulants (a2_tr, a2_rot, a11) of one sample (unit masses, I = q)."""
+    tr2 = np.sum((v - v.mean(axis=0)) ** 2, axis=1)
+    rot2 = q * np.sum(s * s, axis=1)
+    a2_tr, a2_rot, a11 = spin_cumulants(tr2, rot2, dim)
+    return float(rot2.mean() / s.shape[1]), float(a2_rot[0]), float(a11[0])
+
+
 def homogeneous(
     n: int,
     dim: int,
@@ -230,6 +311,8 @@ def homogeneous(
     collisions_per_particle: float,
     driving: WhiteNoise | None = None,
     kick_rate: float | None = None,
+    roughness: RoughnessModel | float | None = None,
+    spin_temperature: float = 1.0,
     sample_every: float = 1.0,
     seed: int = 0,
 ) -> DSMCRun:
@@ -239,13 +322,21 @@ def homogeneous(
     ``restitution`` ε ∈ [0, 1]; ``driving`` None (free cooling) or a :class:`edmd.WhiteNoise`
     (its ``strength`` ξ0² in this module's units; its ``rate`` is ignored unless ``kick_rate``
     is given, which makes the noise discrete kicks at that rate per particle, as in the
-    engine). Deterministic for a given ``seed`` within one process (Numba's generator).
+    engine). ``roughness`` (an :mod:`edmd.roughness` model or a constant β, as for
+    :class:`edmd.Simulation`) makes the particles rough, of equal diameters, with spins from a
+    Maxwellian at T_rot = ``spin_temperature``; the noise acts on the velocities only.
+    Deterministic for a given ``seed`` within one process (Numba's generator).
 
     Example: the white-noise steady state of spheres at ε = 0.8::
 
         run = homogeneous(20000, 3, 0.8, collisions_per_particle=500,
                           driving=edmd.WhiteNoise(1.0, 1.0))
         block_average(run.after(50.0))  # edmd.analysis.eos.block_average
+
+    and the two-temperature cooling state of rough spheres at ε = 0.9, β = 0.5::
+
+        run = homogeneous(20000, 3, 0.9, collisions_per_particle=40, roughness=0.5)
+        run.temperature_ratio[run.c >= 10].mean()
     """
     if dim not in (2, 3):
         raise InvalidParameterError(f"dim must be 2 or 3, got {dim!r}")
@@ -264,6 +355,16 @@ def homogeneous(
         )
     if not (collisions_per_particle > 0 and sample_every > 0):
         raise InvalidParameterError("collisions_per_particle and sample_every must be > 0")
+    model = as_roughness(roughness)
+    if not (spin_temperature > 0 and math.isfinite(spin_temperature)):
+        raise InvalidParameterError(
+            f"spin_temperature must be positive and finite, got {spin_temperature!r}"
+        )
+    _, beta0, q, friction = model.lower(dim)  # kind, β0, q, μ (μ only Walton's)
+    rough = model.rough
+    q = float(q) if rough else 1.0
+    walton = isinstance(model, Walton)
+    kernel_roughness = np.array([float(rough), beta0, q, friction, float(walton)])
     n = int(n)
     xi = 0.0 if driving is None else float(driving.strength)
     rate = 0.0 if kick_rate is None else float(kick_rate)
@@ -271,6 +372,9 @@ def homogeneous(
     rng = np.random.default_rng(seed)
     v = rng.standard_normal((n, dim))
     v -= v.mean(axis=0)
+    f = 1 if dim == 2 else 3
+    # spins s = (σ/2) ω: T_rot = I ω²/f = q s²/f with m = 1
+    s = rng.standard_normal((n, f)) * math.sqrt(spin_temperature / q) if rough else np.zeros((1, f))
     touched = np.zeros(n)
     clock = np.array([0.0, _majorant(v), 0.0])
     if rate > 0.0:
@@ -280,9 +384,10 @@ def homogeneous(
     samples = int(collisions_per_particle / sample_every)
     cs, times = [0.0], [0.0]
     temps, a2s = [kinetic_temperature(v)], [sonine_a2(v)]
+    spin_rows = [_spin_moments(v, s, q, dim)] if rough else []
     scaled = False
     for k in range(1, samples + 1):
-        _run(v, touched, clock, eps, xi, rate, per_sample, state)
+        _run(v, s, touched, clock, eps, kernel_roughness, xi, rate, per_sample, state)
         if xi > 0.0 and rate == 0.0:
             _catch_up_all(v, touched, clock[0], xi)
         T = kinetic_temperature(v)
@@ -290,11 +395,16 @@ def homogeneous(
         times.append(np.nan if scaled else clock[0])
         temps.append(T)
         a2s.append(sonine_a2(v))
+        if rough:
+            spin_rows.append(_spin_moments(v, s, q, dim))
         if driving is None and T < _T_FLOOR:
-            # free cooling: back to T = 1; the time is no longer meaningful
+            # free cooling: back to T_tr = 1 (spins by the same factor, so the ratio stays); the
+            # time is no longer meaningful
             v *= 1.0 / math.sqrt(T)
+            s *= 1.0 / math.sqrt(T)
             scaled = True
         clock[1] = _majorant(v)
+    spins = np.array(spin_rows).reshape(-1, 3) if rough else None
     return DSMCRun(
         dim=dim,
         n=n,
@@ -304,4 +414,7 @@ def homogeneous(
         temperature=np.array(temps),
         a2=np.array(a2s),
         majorant_updates=int(state[0]),
+        rotational_temperature=None if spins is None else spins[:, 0],
+        a2_rotational=None if spins is None else spins[:, 1],
+        a11=None if spins is None else spins[:, 2],
     )

@@ -25,6 +25,7 @@ __all__ = [
     "reduced_velocities",
     "sonine_a2",
     "species_of",
+    "spin_cumulants",
     "velocity_array",
 ]
 
@@ -121,3 +122,21 @@ def kinetic_temperature(velocities, masses=1.0):
     vcm = (m[:, None] * v).sum(axis=0) / m.sum()
     dv = v - vcm
     return float(np.sum(m[:, None] * dv * dv) / dv.size)
+
+
+def spin_cumulants(tr2, rot2, dim: int):
+    """(a2_tr, a2_rot, a11) of each snapshot from the particles' weighted squares
+    ``tr2`` = m (v − V_cm)² and ``rot2`` = I ω², each (S, N): a2 = k/(k + 2) ⟨x⁴⟩/⟨x²⟩² − 1 of
+    the k-component vectors √m (v − V_cm) (k = d) and √I ω (k = f: 1 in 2D, 3 in 3D), and the
+    velocity–spin correlation a11 = ⟨m c² I ω²⟩/(⟨m c²⟩⟨I ω²⟩) − 1, the cumulants of the kinetic
+    theory of rough particles (Santos, Kremer & dos Santos, Phys. Fluids 23, 030604 (2011)).
+    Each snapshot in units of its own means, so a long-cooled gas does not underflow; NaN for a
+    snapshot whose spins (or speeds) are all 0. Arrays (S,)."""
+    tr2, rot2 = np.atleast_2d(tr2), np.atleast_2d(rot2)
+    f = 1 if dim == 2 else 3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = tr2 / np.mean(tr2, axis=1, keepdims=True)
+        y = rot2 / np.mean(rot2, axis=1, keepdims=True)
+    a2_tr = dim / (dim + 2.0) * np.mean(x * x, axis=1) - 1.0
+    a2_rot = f / (f + 2.0) * np.mean(y * y, axis=1) - 1.0
+    return a2_tr, a2_rot, np.mean(x * y, axis=1) - 1.0

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameterError
-from ..moments import species_of
+from ..moments import species_of, spin_cumulants
 from .result import Result, mean_and_error
 
 __all__ = ["TemperatureRatio", "TwoTemperatures", "temperature_ratio", "two_temperatures"]
@@ -45,29 +45,6 @@ def _weights(w, n: int, name: str) -> np.ndarray:
     if a.shape != (n,) or not np.all(a > 0):
         raise InvalidParameterError(f"{name} must be positive, a scalar or shape ({n},)")
     return a
-
-
-def _per_snapshot_units(x2: np.ndarray) -> np.ndarray:
-    """Weighted squares (S, N) in units of their own snapshot's mean (NaN for a snapshot whose
-    mean is 0), so that moments pooled over snapshots are the mean of each snapshot's moments:
-    snapshots of a cooling gas, each at its own temperature, pooled raw would add the spread of
-    the temperatures to the cumulants."""
-    mean = np.mean(x2, axis=1, keepdims=True)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(mean > 0, x2 / mean, np.nan)
-
-
-def _a2(x2: np.ndarray, k: int) -> float:
-    """a2 of k-component vectors from their weighted squares x² (S, N): each snapshot's
-    a2 = k/(k+2) ⟨x⁴⟩/⟨x²⟩² − 1, averaged over the snapshots."""
-    u = _per_snapshot_units(x2)
-    return k / (k + 2.0) * float(np.mean(u * u)) - 1.0
-
-
-def _a11(tr2: np.ndarray, rot2: np.ndarray) -> float:
-    """⟨x² y²⟩/(⟨x²⟩⟨y²⟩) − 1 of the particles' weighted squares (S, N), per snapshot, averaged
-    over the snapshots."""
-    return float(np.mean(_per_snapshot_units(tr2) * _per_snapshot_units(rot2))) - 1.0
 
 
 @dataclasses.dataclass
@@ -143,6 +120,9 @@ def two_temperatures(
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = t_rot / t_tr
     (T_tr, T_tr_err), (T_rot, T_rot_err), (r, r_err) = map(mean_and_error, (t_tr, t_rot, ratio))
+    # each snapshot's cumulants, averaged: snapshots of a cooling gas differ in temperature, and
+    # pooled raw they would add the spread of the temperatures to the cumulants
+    a2_tr, a2_rot, a11 = (float(np.mean(x)) for x in spin_cumulants(tr2, rot2, d))
     # species: one per distinct (mass, moment of inertia); the centre of mass is the mixture's
     kinds, label, counts = species_of(m, inertia)
     per_species = {}
@@ -171,11 +151,11 @@ def two_temperatures(
         T_rot_err=T_rot_err,
         ratio=r,
         ratio_err=r_err,
-        a2_tr=_a2(tr2, d),
-        a2_rot=_a2(rot2, f),
+        a2_tr=a2_tr,
+        a2_rot=a2_rot,
         snapshots=s,
         theory_ratio=theory_ratio,
-        a11=_a11(tr2, rot2),
+        a11=a11,
         **per_species,
     )
 
