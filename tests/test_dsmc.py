@@ -93,6 +93,65 @@ def test_runs_repeat_and_refuse_bad_input():
         dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, roughness=1.5)
 
 
+def _self_diffusion_over_first_sonine(dim, n, cpp, seed):
+    """D from DSMC's free flights (the MSD's slope in time over c ≥ 10) over Enskog's first
+    approximation at the same density, d T/(2 m ω) (DSMC units: n σ^(d−1) = m = T = 1)."""
+    run = dsmc.homogeneous(
+        n, dim, 1.0, collisions_per_particle=cpp, track_displacements=True, seed=seed
+    )
+    keep = run.c >= 10
+    slope = np.polyfit(run.time[keep], run.msd[keep], 1)[0]
+    return slope / (2 * dim) / (dim / (2 * _omega(1.0, dim)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_free_flights_diffuse_at_the_boltzmann_rate(dim):
+    """DSMC's self-diffusion is the Boltzmann equation's: above Enskog's first approximation
+    by the higher Sonine factor (1.019 for spheres, 1.027 for disks; a 0.5–0.7 % draw here),
+    not by nothing and not by a factor of the dimension."""
+    ratio = _self_diffusion_over_first_sonine(dim, 30000 if dim == 3 else 50000, 30, 1)
+    assert ratio == pytest.approx(theory.SELF_DIFFUSION_SONINE[dim], abs=0.025)
+    assert theory.enskog_self_diffusion(1e-9, dim=dim, higher_sonine=True) == pytest.approx(
+        theory.SELF_DIFFUSION_SONINE[dim] * theory.enskog_self_diffusion(1e-9, dim=dim)
+    )
+
+
+def test_displacements_refuse_continuous_noise():
+    with pytest.raises(InvalidParameterError, match="straight free flights"):
+        dsmc.homogeneous(
+            100,
+            2,
+            0.9,
+            collisions_per_particle=1,
+            driving=edmd.WhiteNoise(1.0, 1.0),
+            track_displacements=True,
+        )
+    kicked = dsmc.homogeneous(
+        100,
+        2,
+        0.9,
+        collisions_per_particle=2,
+        driving=edmd.WhiteNoise(1.0, 1.0),
+        kick_rate=3.0,
+        track_displacements=True,
+    )
+    assert kicked.msd.shape == kicked.c.shape and kicked.msd[0] == 0 and kicked.msd[-1] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+def test_self_diffusion_sonine_factor(dim):
+    """Four runs of 10⁵ particles: D over Enskog's first approximation is the converged Sonine
+    series of docs/derivations/self_diffusion_sonine.py within 3 standard errors plus 0.3 %,
+    and above 1 by more than 3 of them. Measured (4 × 5 × 10⁴): 1.0155 ± 0.0036 (3D), 1.0253 ±
+    0.0027 (2D)."""
+    ratios = [_self_diffusion_over_first_sonine(dim, 100000, 40, seed) for seed in range(4)]
+    mean, err = np.mean(ratios), np.std(ratios, ddof=1) / 2
+    print(f"\n{dim}D: D/D_1 = {mean:.4f} ± {err:.4f}")
+    assert abs(mean - theory.SELF_DIFFUSION_SONINE[dim]) < 3 * err + 0.003
+    assert mean - 1 > 3 * err
+
+
 # ------------------------------------------------------------------------------ rough particles
 
 

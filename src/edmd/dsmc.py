@@ -88,7 +88,9 @@ class DSMCRun:
     order). ``temperature`` is the translational T_tr = ⟨c²⟩/d. A rough run (``roughness``
     given) also samples T_rot = q ⟨s²⟩/f (s = (σ/2) ω, f = 1 in 2D and 3 in 3D), the spins' a2
     and the velocity–spin cumulant a11 (:func:`edmd.moments.spin_cumulants`); None when
-    smooth."""
+    smooth. ``msd``: the mean squared displacement about the mean (``track_displacements``),
+    in units of the free path n σ^(d−1) = 1; it keeps its meaning per collision through a
+    cooling run's rescalings (they speed the flights up and the clock down alike)."""
 
     dim: int
     n: int
@@ -101,6 +103,7 @@ class DSMCRun:
     rotational_temperature: np.ndarray | None = None
     a2_rotational: np.ndarray | None = None
     a11: np.ndarray | None = None
+    msd: np.ndarray | None = None
 
     def after(self, c_min: float) -> np.ndarray:
         """The a2 samples from c ≥ ``c_min`` (the steady or scaling state)."""
@@ -130,6 +133,15 @@ def _catch_up(i, t, v, touched, xi, dim):
         for k in range(dim):
             v[i, k] += s * np.random.standard_normal()
     touched[i] = t
+
+
+@njit(cache=True)
+def _flush(i, t, v, x, since):
+    """Particle i's free flight since its last velocity change, into its displacement x."""
+    dt = t - since[i]
+    for k in range(v.shape[1]):
+        x[i, k] += v[i, k] * dt
+    since[i] = t
 
 
 @njit(cache=True)
@@ -234,12 +246,15 @@ def _spin_kick(i, j, v, s, e, g, gn, eps, roughness, dim):
 
 
 @njit(cache=True)
-def _run(v, s, touched, clock, eps, roughness, xi, kick_rate, collisions, state):
+def _run(v, s, x, since, touched, clock, eps, roughness, xi, kick_rate, collisions, state):
     """Run until ``collisions`` more collisions. ``clock`` = [t, G, next kick time];
     ``state`` = [majorant updates]; ``s`` the spins and ``roughness`` as for
     :func:`_spin_kick` (smooth: ``roughness[0]`` = 0 and ``s`` is not touched). Continuous
-    noise if kick_rate is 0, discrete kicks else (on the velocities only)."""
+    noise if kick_rate is 0, discrete kicks else (on the velocities only). ``x`` (n, d): the
+    displacements, each particle's flight added (from ``since``, the time of its last velocity
+    change) before its velocity changes; not tracked if ``x`` has one row for n > 1."""
     n, dim = v.shape
+    track = x.shape[0] == n
     rough = roughness[0] != 0.0
     cd = 2.0 if dim == 2 else math.pi
     t, big = clock[0], clock[1]
@@ -253,6 +268,8 @@ def _run(v, s, touched, clock, eps, roughness, xi, kick_rate, collisions, state)
         t += 2.0 / ((n - 1) * cd * big)
         while kick_rate > 0.0 and next_kick <= t:
             k = np.random.randint(n)
+            if track:
+                _flush(k, next_kick, v, x, since)
             for a in range(dim):
                 v[k, a] += kick_spread * np.random.standard_normal()
             next_kick += -math.log(1.0 - np.random.random()) / (kick_rate * n)
@@ -273,6 +290,9 @@ def _run(v, s, touched, clock, eps, roughness, xi, kick_rate, collisions, state)
             state[0] += 1
         if np.random.random() * big >= gabs:
             continue
+        if track:
+            _flush(i, t, v, x, since)
+            _flush(j, t, v, x, since)
         _direction(g, gabs, dim, e)
         gn = 0.0
         for a in range(dim):
@@ -287,6 +307,12 @@ def _run(v, s, touched, clock, eps, roughness, xi, kick_rate, collisions, state)
             _spin_kick(i, j, v, s, e, g, gn, eps, roughness, dim)
         done += 1
     clock[0], clock[1], clock[2] = t, big, next_kick
+
+
+@njit(cache=True)
+def _flush_all(v, x, since, t):
+    for i in range(v.shape[0]):
+        _flush(i, t, v, x, since)
 
 
 @njit(cache=True)
@@ -313,6 +339,7 @@ def homogeneous(
     kick_rate: float | None = None,
     roughness: RoughnessModel | float | None = None,
     spin_temperature: float = 1.0,
+    track_displacements: bool = False,
     sample_every: float = 1.0,
     seed: int = 0,
 ) -> DSMCRun:
@@ -325,6 +352,9 @@ def homogeneous(
     engine). ``roughness`` (an :mod:`edmd.roughness` model or a constant β, as for
     :class:`edmd.Simulation`) makes the particles rough, of equal diameters, with spins from a
     Maxwellian at T_rot = ``spin_temperature``; the noise acts on the velocities only.
+    ``track_displacements`` integrates each particle's free flights (not with continuous
+    noise, whose velocities change between collisions) and samples the mean squared
+    displacement ``msd``: the Boltzmann equation's self-diffusion, D = lim MSD/(2 d t).
     Deterministic for a given ``seed`` within one process (Numba's generator).
 
     Example: the white-noise steady state of spheres at ε = 0.8::
@@ -355,6 +385,11 @@ def homogeneous(
         )
     if not (collisions_per_particle > 0 and sample_every > 0):
         raise InvalidParameterError("collisions_per_particle and sample_every must be > 0")
+    if track_displacements and driving is not None and kick_rate is None:
+        raise InvalidParameterError(
+            "track_displacements needs straight free flights: not with continuous white noise "
+            "(give kick_rate for the engine's discrete kicks)"
+        )
     model = as_roughness(roughness)
     if not (spin_temperature > 0 and math.isfinite(spin_temperature)):
         raise InvalidParameterError(
@@ -376,6 +411,8 @@ def homogeneous(
     # spins s = (σ/2) ω: T_rot = I ω²/f = q s²/f with m = 1
     s = rng.standard_normal((n, f)) * math.sqrt(spin_temperature / q) if rough else np.zeros((1, f))
     touched = np.zeros(n)
+    rows = n if track_displacements else 1
+    x, since = np.zeros((rows, dim)), np.zeros(rows)
     clock = np.array([0.0, _majorant(v), 0.0])
     if rate > 0.0:
         clock[2] = rng.exponential(1.0 / (rate * n))
@@ -385,9 +422,10 @@ def homogeneous(
     cs, times = [0.0], [0.0]
     temps, a2s = [kinetic_temperature(v)], [sonine_a2(v)]
     spin_rows = [_spin_moments(v, s, q, dim)] if rough else []
+    msd = [0.0]
     scaled = False
     for k in range(1, samples + 1):
-        _run(v, s, touched, clock, eps, kernel_roughness, xi, rate, per_sample, state)
+        _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_sample, state)
         if xi > 0.0 and rate == 0.0:
             _catch_up_all(v, touched, clock[0], xi)
         T = kinetic_temperature(v)
@@ -397,6 +435,9 @@ def homogeneous(
         a2s.append(sonine_a2(v))
         if rough:
             spin_rows.append(_spin_moments(v, s, q, dim))
+        if track_displacements:
+            _flush_all(v, x, since, clock[0])
+            msd.append(float(np.mean(np.sum((x - x.mean(axis=0)) ** 2, axis=1))))
         if driving is None and T < _T_FLOOR:
             # free cooling: back to T_tr = 1 (spins by the same factor, so the ratio stays); the
             # time is no longer meaningful
@@ -417,4 +458,5 @@ def homogeneous(
         rotational_temperature=None if spins is None else spins[:, 0],
         a2_rotational=None if spins is None else spins[:, 1],
         a11=None if spins is None else spins[:, 2],
+        msd=np.array(msd) if track_displacements else None,
     )

@@ -483,17 +483,34 @@ def enskog_thermal_conductivity(eta, temperature=1.0, mass=1.0, diameter=1.0, *,
     return _enskog("conductivity", eta, temperature, mass, diameter, dim)
 
 
-def enskog_self_diffusion(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
+#: The Boltzmann equation's tracer diffusion over its first Sonine approximation, for elastic
+#: hard spheres (3) and disks (2). Computed for this project by solving the tracer
+#: (Lorentz–Boltzmann) equation in 10 (3D) and 14 (2D) Sonine polynomials,
+#: docs/derivations/self_diffusion_sonine.py: the series runs 1, 59/58 = 1.01724, 1.01869,
+#: 1.01890, ... → 1.01895 (3D) and 1, 43/42 = 1.02381, 1.02644, ... → 1.02709 (2D). The 3D value
+#: is the 1.01896 used in the hard-sphere simulation literature to correct Enskog's D to the
+#: dilute limit. Independently, DSMC's free flights (tests/test_dsmc.py) give 1.016 ± 0.004 and
+#: 1.025 ± 0.003.
+SELF_DIFFUSION_SONINE = {3: 1.01895, 2: 1.02709}
+
+
+def enskog_self_diffusion(
+    eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3, higher_sonine: bool = False
+):
     """Enskog's self-diffusion coefficient of hard spheres (``dim`` = 3) or disks (``dim`` = 2),
     in the first Chapman–Enskog approximation; units √(T/m) σ:
 
     D_E = d T / (2 m ω_E),   ω_E = :func:`enskog_collision_frequency`,
 
+    times the dilute gas's higher Sonine factor (:data:`SELF_DIFFUSION_SONINE`, 1.01895 for
+    spheres, 1.02709 for disks) if ``higher_sonine``, as the viscosity and conductivity here
+    always carry theirs (Enskog's theory scales the Boltzmann solution by 1/χ);
+
     i.e. D_E = (3/(8 n σ² χ)) √(T/(π m)) for spheres (the dilute D₀ = (3/8)(1/(n σ²))
     √(T/(π m)) of Speedy, Mol. Phys. 62, 509 (1987), divided by Enskog's χ = g(σ)) and
     D_E = (1/(2 n σ χ)) √(T/(π m)) for disks. It is T/(m ν_D) with ν_D = 2 ω_E/d the rate at
     which collisions with a Maxwellian bath take a tagged particle's momentum away (higher
-    Sonine orders, not included, raise the dilute value slightly). Simulations of spheres
+    Sonine orders raise the dilute value by the factor above). Simulations of spheres
     exceed D_E at higher density through correlated (ring) collisions: by ≈ 26 % at
     n σ³ = 0.5 (η = 0.26; :func:`mean_free_time`'s Lue value D = 0.247 against D_E = 0.196),
     the well-known enhancement of Alder, Gass & Wainwright (J. Chem. Phys. 53, 3813 (1970));
@@ -506,7 +523,8 @@ def enskog_self_diffusion(eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3
     t = _positive(temperature, "temperature")
     m = _positive(mass, "mass")
     w = np.asarray(enskog_collision_frequency(eta, t, m, diameter, dim=d))
-    return _out(d * t / (2.0 * m * w))
+    factor = SELF_DIFFUSION_SONINE[d] if higher_sonine else 1.0
+    return _out(factor * d * t / (2.0 * m * w))
 
 
 def hcs_self_diffusion(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim=3):
