@@ -73,6 +73,19 @@ def test_heated_gas_settles_at_the_balance_of_noise_and_cooling(dim):
     assert abs(T - expected) < 4 * T_err + 0.002 * expected
 
 
+def test_a_long_cooling_run_keeps_its_shape():
+    """Thousands of collisions per particle, a dozen rescalings: the centre of mass is removed
+    at each, so the round-off momentum (which does not cool) never swamps the thermal speeds
+    (without it, spheres at ε = 0.8 froze into a2 = −0.4 after c ≈ 1100)."""
+    run = dsmc.homogeneous(300, 3, 0.8, collisions_per_particle=2000, sample_every=10, seed=3)
+    late = run.c >= 1000
+    # (300 particles: a single sample's a2 scatters by ±0.07)
+    assert np.all(np.abs(run.a2[late]) < 0.25)
+    assert abs(run.a2[late].mean() - theory.sonine_a2_dsmc(0.8, 3)) < 0.02
+    # and it still cools: every sample below its predecessor, bar the rescalings' jumps up
+    assert np.mean(np.diff(np.log(run.temperature[late])) < 0) > 0.9
+
+
 def test_runs_repeat_and_refuse_bad_input():
     a = dsmc.homogeneous(500, 2, 0.9, collisions_per_particle=5, seed=7)
     b = dsmc.homogeneous(500, 2, 0.9, collisions_per_particle=5, seed=7)

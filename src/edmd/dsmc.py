@@ -90,7 +90,9 @@ class DSMCRun:
     and the velocity–spin cumulant a11 (:func:`edmd.moments.spin_cumulants`); None when
     smooth. ``msd``: the mean squared displacement about the mean (``track_displacements``),
     in units of the free path n σ^(d−1) = 1; it keeps its meaning per collision through a
-    cooling run's rescalings (they speed the flights up and the clock down alike)."""
+    cooling run's rescalings (they speed the flights up and the clock down alike). ``stress``
+    (samples, k): the kinetic shear stress in units of T, every ``stress_step`` collisions per
+    particle from c = 0 (``stress_every``)."""
 
     dim: int
     n: int
@@ -104,6 +106,8 @@ class DSMCRun:
     a2_rotational: np.ndarray | None = None
     a11: np.ndarray | None = None
     msd: np.ndarray | None = None
+    stress: np.ndarray | None = None
+    stress_step: float | None = None
 
     def after(self, c_min: float) -> np.ndarray:
         """The a2 samples from c ≥ ``c_min`` (the steady or scaling state)."""
@@ -175,14 +179,20 @@ def _direction(g, gabs, dim, e):
 
 
 @njit(cache=True)
-def _majorant(v):
-    """2 max |c_i|: no pair's relative speed exceeds it."""
+def _mean_velocity(v):
     n, dim = v.shape
     mean = np.zeros(dim)
     for i in range(n):
         for k in range(dim):
             mean[k] += v[i, k]
-    mean /= n
+    return mean / n
+
+
+@njit(cache=True)
+def _majorant(v):
+    """2 max |c_i|: no pair's relative speed exceeds it."""
+    n, dim = v.shape
+    mean = _mean_velocity(v)
     top = 0.0
     for i in range(n):
         c2 = 0.0
@@ -316,6 +326,30 @@ def _flush_all(v, x, since, t):
 
 
 @njit(cache=True)
+def _shear_stress(v, out):
+    """Into ``out``: :func:`edmd.moments.kinetic_shear_stress` of unit masses (the same
+    components, compiled because a Green–Kubo run samples it every few collisions; a test
+    holds the two equal)."""
+    n, dim = v.shape
+    mean = _mean_velocity(v)
+    t = np.zeros((dim, dim))
+    for i in range(n):
+        for a in range(dim):
+            ca = v[i, a] - mean[a]
+            for b in range(a, dim):
+                t[a, b] += ca * (v[i, b] - mean[b])
+    scale = 1.0 / (t[0, 0] + t[1, 1] + (t[2, 2] if dim == 3 else 0.0)) * dim
+    out[0] = t[0, 1] * scale
+    if dim == 2:
+        out[1] = 0.5 * (t[0, 0] - t[1, 1]) * scale
+        return
+    out[1] = t[0, 2] * scale
+    out[2] = t[1, 2] * scale
+    out[3] = 0.5 * (t[0, 0] - t[1, 1]) * scale
+    out[4] = (t[0, 0] + t[1, 1] - 2.0 * t[2, 2]) / (2.0 * math.sqrt(3.0)) * scale
+
+
+@njit(cache=True)
 def _catch_up_all(v, touched, t, xi):
     for i in range(v.shape[0]):
         _catch_up(i, t, v, touched, xi, v.shape[1])
@@ -340,6 +374,7 @@ def homogeneous(
     roughness: RoughnessModel | float | None = None,
     spin_temperature: float = 1.0,
     track_displacements: bool = False,
+    stress_every: float | None = None,
     sample_every: float = 1.0,
     seed: int = 0,
 ) -> DSMCRun:
@@ -355,6 +390,10 @@ def homogeneous(
     ``track_displacements`` integrates each particle's free flights (not with continuous
     noise, whose velocities change between collisions) and samples the mean squared
     displacement ``msd``: the Boltzmann equation's self-diffusion, D = lim MSD/(2 d t).
+    ``stress_every`` (collisions per particle) samples the kinetic shear stress in units of T,
+    :func:`edmd.moments.kinetic_shear_stress` (the Green–Kubo integrand of the shear
+    viscosity, :func:`edmd.analysis.transport.green_kubo`), that often: compiled, so it can
+    be much more often than the other samples, which then fall on multiples of it.
     Deterministic for a given ``seed`` within one process (Numba's generator).
 
     Example: the white-noise steady state of spheres at ε = 0.8::
@@ -423,9 +462,26 @@ def homogeneous(
     temps, a2s = [kinetic_temperature(v)], [sonine_a2(v)]
     spin_rows = [_spin_moments(v, s, q, dim)] if rough else []
     msd = [0.0]
+    stress = []
+    sub, per_stress = 1, per_sample
+    if stress_every is not None:
+        if not (stress_every > 0 and stress_every <= sample_every):
+            raise InvalidParameterError(
+                f"stress_every must be > 0 and at most sample_every, got {stress_every!r}"
+            )
+        per_stress = max(1, int(round(stress_every * n / 2)))
+        sub = max(1, int(round(per_sample / per_stress)))
+        per_sample = sub * per_stress
+        row = np.empty(5 if dim == 3 else 2)
+        _shear_stress(v, row)
+        stress.append(row.copy())
     scaled = False
     for k in range(1, samples + 1):
-        _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_sample, state)
+        for _ in range(sub):
+            _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_stress, state)
+            if stress_every is not None:
+                _shear_stress(v, row)
+                stress.append(row.copy())
         if xi > 0.0 and rate == 0.0:
             _catch_up_all(v, touched, clock[0], xi)
         T = kinetic_temperature(v)
@@ -440,7 +496,12 @@ def homogeneous(
             msd.append(float(np.mean(np.sum((x - x.mean(axis=0)) ** 2, axis=1))))
         if driving is None and T < _T_FLOOR:
             # free cooling: back to T_tr = 1 (spins by the same factor, so the ratio stays); the
-            # time is no longer meaningful
+            # time is no longer meaningful. The centre-of-mass velocity goes first, as the
+            # engine's rescaling removes it: the round-off momentum does not cool, so each
+            # rescaling would otherwise blow it up against the thermal speeds, until after a few
+            # it swamps them (measured: spheres at ε = 0.8 froze into a2 = −0.4 after
+            # c ≈ 1100)
+            v -= v.mean(axis=0)
             v *= 1.0 / math.sqrt(T)
             s *= 1.0 / math.sqrt(T)
             scaled = True
@@ -459,4 +520,6 @@ def homogeneous(
         a2_rotational=None if spins is None else spins[:, 1],
         a11=None if spins is None else spins[:, 2],
         msd=np.array(msd) if track_displacements else None,
+        stress=np.array(stress) if stress_every is not None else None,
+        stress_step=2.0 * per_stress / n if stress_every is not None else None,
     )

@@ -20,12 +20,14 @@ import numpy as np
 from .errors import InvalidParameterError
 
 __all__ = [
+    "kinetic_shear_stress",
     "kinetic_temperature",
     "mass_array",
     "reduced_velocities",
     "sonine_a2",
     "species_of",
     "spin_cumulants",
+    "traceless_components",
     "velocity_array",
 ]
 
@@ -140,3 +142,30 @@ def spin_cumulants(tr2, rot2, dim: int):
     a2_tr = dim / (dim + 2.0) * np.mean(x * x, axis=1) - 1.0
     a2_rot = f / (f + 2.0) * np.mean(y * y, axis=1) - 1.0
     return a2_tr, a2_rot, np.mean(x * y, axis=1) - 1.0
+
+
+def traceless_components(tensor) -> np.ndarray:
+    """(S, k) the shear components of symmetric tensors (S, d, d): the off-diagonal ones and the
+    traceless normal combinations (T_xx − T_yy)/2 and, in 3D, (T_xx + T_yy − 2 T_zz)/(2√3) —
+    the l = 2 part, whose k = 2 (2D) or 5 (3D) components fluctuate alike and independently in
+    an isotropic fluid (so each serves equally for a shear viscosity; the trace, bulk, drops
+    out)."""
+    t = np.asarray(tensor, dtype=float)
+    d = t.shape[1]
+    cols = [t[:, a, b] for a in range(d) for b in range(a + 1, d)]
+    cols.append(0.5 * (t[:, 0, 0] - t[:, 1, 1]))
+    if d == 3:
+        cols.append((t[:, 0, 0] + t[:, 1, 1] - 2.0 * t[:, 2, 2]) / (2.0 * np.sqrt(3.0)))
+    return np.stack(cols, axis=1)
+
+
+def kinetic_shear_stress(velocities, masses=1.0) -> np.ndarray:
+    """The kinetic shear stress of each snapshot in units of its temperature: the
+    :func:`traceless_components` of Σ m c_a c_b/(N T), c the velocities about the centre of
+    mass; (k,) for one snapshot (N, d), (S, k) for (S, N, d). Scale-free, so that a cooling gas
+    gives a stationary series; its variance is (1 + a2)/N (1/N for a Maxwellian)."""
+    u, m0 = reduced_velocities(velocities, masses, True)
+    tensor = np.einsum("sna,snb->sab", u, u) * m0
+    temperature = np.trace(tensor, axis1=1, axis2=2) / u.shape[2]
+    out = traceless_components(tensor / temperature[:, None, None])
+    return out[0] if np.ndim(velocities) == 2 else out

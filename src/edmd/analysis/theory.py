@@ -41,6 +41,9 @@ __all__ = [
     "enskog_shear_viscosity",
     "enskog_thermal_conductivity",
     "enskog_self_diffusion",
+    "hcs_viscosity_ratio",
+    "stress_relaxation_rate_per_collision",
+    "SELF_DIFFUSION_SONINE",
     "hcs_self_diffusion",
     "msd_per_collision",
     "structure_factor_zero",
@@ -548,6 +551,41 @@ def hcs_self_diffusion(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim
         / (1.0 + e) ** 2
         * np.asarray(enskog_self_diffusion(eta, temperature, mass, diameter, dim=dim))
     )
+
+
+def stress_relaxation_rate_per_collision(eps, dim):
+    """ν_η per collision per particle (c = 2C/N): the rate at which collisions relax the shear
+    stress of a dilute gas of smooth inelastic disks or spheres (Maxwellian, first Sonine):
+
+    ν_η = (3/(d (d + 2))) (1 − ε + 2d/3) (1 + ε),
+
+    i.e. ν_η* ν_0/ω with ν_η* = (3/(4d)) (1 − ε + 2d/3)(1 + ε) in the units ν_0 = p/η_0 of
+    Brey, Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998) (3D: (3 − ε)(1 + ε)/4) and of
+    Garzó & Dufty, Phys. Rev. E 59, 5895 (1999) for d dimensions, and ν_0/ω = 4/(d + 2) (η_0
+    the first-approximation viscosity, ω the collision frequency). 0.8 for elastic spheres,
+    1 for elastic disks. tests/analysis/test_transport.py checks it against an average of the
+    engine's collision rule over a sheared Gaussian. Dimensionless."""
+    d = _dim(dim)
+    e = _eps(eps)
+    return _out(3.0 / (d * (d + 2)) * (1.0 - e + 2.0 * d / 3.0) * (1.0 + e))
+
+
+def hcs_viscosity_ratio(eps, dim):
+    """η_HCS/η_elastic: the shear viscosity of the dilute homogeneous cooling state over that
+    of the elastic gas at the same density and temperature, Maxwellian (a2 = 0):
+
+    ν_η(1)/(ν_η(ε) − ζ/2),   ν_η = :func:`stress_relaxation_rate_per_collision`,
+    ζ = (1 − ε²)/d = :func:`haff_cooling_rate_per_collision`,
+
+    the Chapman–Enskog η = p/(ν_η − ζ/2) of Brey, Dufty, Kim & Santos (1998) (the stress
+    relaxes while the temperature it is measured against falls). 1.093 for spheres at
+    ε = 0.8. :func:`edmd.analysis.transport.green_kubo` measures it with ``decay`` = ζ/2.
+    Dimensionless."""
+    d = _dim(dim)
+    e = _eps(eps)
+    nu = np.asarray(stress_relaxation_rate_per_collision(e, d))
+    nu_elastic = float(stress_relaxation_rate_per_collision(1.0, d))
+    return _out(nu_elastic / (nu - 0.5 * (1.0 - e * e) / d))
 
 
 def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):

@@ -32,6 +32,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import InvalidParameterError
+from ..moments import traceless_components
 from .result import Result
 
 
@@ -81,15 +82,8 @@ class TransportResult(Result):
 def shear_components(stress: np.ndarray) -> np.ndarray:
     """(samples, k) the components of the moments ``stress`` (samples, d, d) whose spread grows
     as 2 V T η τ in an isotropic fluid: the off-diagonal ones and the traceless normal
-    combinations (module docstring)."""
-    d = stress.shape[1]
-    cols = [stress[:, a, b] for a in range(d) for b in range(a + 1, d)]
-    cols.append(0.5 * (stress[:, 0, 0] - stress[:, 1, 1]))
-    if d == 3:
-        cols.append(
-            (stress[:, 0, 0] + stress[:, 1, 1] - 2.0 * stress[:, 2, 2]) / (2.0 * np.sqrt(3.0))
-        )
-    return np.stack(cols, axis=1)
+    combinations (module docstring; :func:`edmd.moments.traceless_components`)."""
+    return traceless_components(stress)
 
 
 def _spread(x: np.ndarray, lag: int) -> float:
@@ -197,4 +191,96 @@ def from_log(log, **options) -> TransportResult:
     """:func:`transport_coefficients` of an :class:`edmd.observe.HelfandLog`."""
     return transport_coefficients(
         log.times, log.stress, log.heat, log.volume, log.temperatures, **options
+    )
+
+
+@dataclasses.dataclass
+class GreenKubo(Result):
+    """A Green–Kubo integral ∫₀^τmax C(τ) e^(−decay τ) dτ of a stationary series' time
+    correlation C(τ) = ⟨x(s + τ) x(s)⟩ (mean over starts s and the series' equivalent
+    components), with the standard error from independent blocks (or series). ``lags`` τ and
+    ``correlation`` C(τ) over all of the data; τ and the integral in the unit of the series'
+    clock (e.g. collisions per particle)."""
+
+    lags: np.ndarray
+    correlation: np.ndarray
+    integral: float
+    integral_err: float
+    decay: float
+    blocks: int
+
+    def plot(self, ax=None):
+        ax = self._axes(ax)
+        c0 = self.correlation[0]
+        ax.semilogy(self.lags, self.correlation / c0, "C0-", label="C(τ)/C(0)")
+        if self.decay:
+            weighted = self.correlation * np.exp(-self.decay * self.lags) / c0
+            ax.semilogy(self.lags, weighted, "C1--", label=f"× exp(−{self.decay:.3g} τ)")
+        ax.set_xlabel("lag τ")
+        ax.set_ylabel("correlation")
+        ax.set_title(f"∫ = {self.integral:.4g} ± {self.integral_err:.2g}", fontsize=9)
+        ax.legend(frameon=False, fontsize=8)
+        return ax
+
+
+def _correlation(x: np.ndarray, lags: int) -> np.ndarray:
+    """⟨x[s + τ] x[s]⟩ for τ = 0 … lags − 1 steps, over all starts and columns of x (S, k)."""
+    s = x.shape[0]
+    return np.array([np.mean(x[k:] * x[: s - k]) for k in range(lags)])
+
+
+def green_kubo(flux, step: float, *, max_lag: float, decay: float = 0.0, blocks: int = 8):
+    """The Green–Kubo integral of ``flux``, samples (S, k) of k equivalent components (e.g.
+    :func:`edmd.moments.kinetic_shear_stress`) at the spacing ``step``, or (R, S, k): R
+    independent series (replicas), which are then the blocks of the error. The correlation is
+    integrated by the trapezoidal rule from 0 to ``max_lag`` (long enough for C to have died
+    out: what lies beyond is left out), weighted by e^(−decay τ).
+
+    The weight is what the homogeneous cooling state needs: there the stress in units of T,
+    X = P_xy/T, is stationary in the collisions per particle s but decays at ν − ζ (ν the
+    stress relaxation rate, ζ = −d ln T/ds the cooling rate), while the viscosity is
+    p/(ν − ζ/2) (the Chapman–Enskog result, e.g. Brey, Dufty, Kim & Santos, Phys. Rev. E 58,
+    4638 (1998)); with ``decay`` = ζ/2 the integral is N⁻¹/(ν − ζ/2) for a Maxwellian gas, the
+    plain integral of the elastic gas's N⁻¹/ν. (It is the real-time Green–Kubo integral at
+    the starting temperature, rewritten in s.) :func:`edmd.analysis.theory.hcs_viscosity_ratio`
+    is the prediction."""
+    x = np.asarray(flux, dtype=float)
+    if x.ndim == 2:
+        x = x[None]
+    if x.ndim != 3 or not np.all(np.isfinite(x)):
+        raise InvalidParameterError(
+            f"flux must be finite samples of shape (S, k) or (R, S, k), got {np.shape(flux)}"
+        )
+    if not (step > 0 and max_lag >= step and decay >= 0):
+        raise InvalidParameterError(
+            f"need step > 0, max_lag >= step and decay >= 0, got {step!r}, {max_lag!r}, {decay!r}"
+        )
+    lags = int(round(max_lag / step)) + 1
+    if x.shape[0] >= 2:
+        parts = list(x)
+    else:
+        if not (int(blocks) == blocks and blocks >= 2):
+            raise InvalidParameterError(f"blocks must be an integer >= 2, got {blocks!r}")
+        parts = np.array_split(x[0], int(blocks))
+    if min(p.shape[0] for p in parts) < 4 * lags:
+        raise InvalidParameterError(
+            f"each block or series needs at least 4 max_lag of samples ({4 * lags}); "
+            f"give fewer blocks, a shorter max_lag or a longer series"
+        )
+    tau = np.arange(lags) * step
+    weight = np.exp(-decay * tau)
+    values = [np.trapezoid(_correlation(p, lags) * weight, tau) for p in parts]
+    series = x.reshape(-1, x.shape[2]) if x.shape[0] == 1 else None
+    correlation = (
+        _correlation(series, lags)
+        if series is not None
+        else np.mean([_correlation(p, lags) for p in parts], axis=0)
+    )
+    return GreenKubo(
+        lags=tau,
+        correlation=correlation,
+        integral=float(np.mean(values)),
+        integral_err=float(np.std(values, ddof=1) / np.sqrt(len(values))),
+        decay=float(decay),
+        blocks=len(values),
     )

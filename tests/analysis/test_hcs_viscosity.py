@@ -1,0 +1,174 @@
+"""The shear viscosity of the homogeneous cooling state: the stress relaxation rate of
+kinetic theory against the collision rule, the Green–Kubo estimator against a process of
+known correlation, and the Boltzmann equation (DSMC) and the engine against Brey, Dufty, Kim &
+Santos's η = p/(ν_η − ζ/2)."""
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd import dsmc
+from edmd.analysis import theory, transport
+from edmd.errors import InvalidParameterError
+from edmd.moments import kinetic_shear_stress
+
+
+def _rate_from_the_rule(dim, eps, shear=0.2, pairs=2_000_000, seed=1):
+    """−d⟨c_x c_y⟩/dc over ⟨c_x c_y⟩ for a sheared Gaussian, from the smooth collision rule
+    v₁' = v₁ − ((1 + ε)/2)(g·n) n averaged over colliding pairs (rate ∝ |g·n|), written out
+    here in NumPy: each collision changes Σ c_x c_y of its pair, and c = 2C/N."""
+    rng = np.random.default_rng(seed)
+    v1, v2 = rng.standard_normal((2, pairs, dim))
+    v1[:, 0] += shear * v1[:, 1]
+    v2[:, 0] += shear * v2[:, 1]
+    g = v1 - v2
+    n = rng.standard_normal((pairs, dim))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    gn = np.sum(g * n, axis=1)
+    n[gn > 0] *= -1  # the approaching side
+    gn = -np.abs(gn)
+    kick = (0.5 * (1.0 + eps) * gn)[:, None] * n
+    u1, u2 = v1 - kick, v2 + kick
+    change = u1[:, 0] * u1[:, 1] + u2[:, 0] * u2[:, 1] - v1[:, 0] * v1[:, 1] - v2[:, 0] * v2[:, 1]
+    weight = np.abs(gn)  # uniform n, weighted by |g·n|: the collision rate
+    return -np.sum(weight * change) / np.sum(weight) / 2.0 / shear
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps", [1.0, 0.5, 0.0])
+def test_stress_relaxation_rate_is_the_collision_rules_average(dim, eps):
+    """(3/(d(d + 2)))(1 − ε + 2d/3)(1 + ε) per collision: 0.8 for elastic spheres, 1 for
+    elastic disks (the statistical error of the average is about 0.3 %)."""
+    assert _rate_from_the_rule(dim, eps) == pytest.approx(
+        theory.stress_relaxation_rate_per_collision(eps, dim), rel=0.012
+    )
+
+
+def test_viscosity_ratio_limits():
+    assert theory.hcs_viscosity_ratio(1.0, 3) == pytest.approx(1.0)
+    assert theory.hcs_viscosity_ratio(0.8, 3) == pytest.approx(1 / (0.99 - 0.075))
+    assert theory.hcs_viscosity_ratio(0.8, 2) == pytest.approx(1 / (1.035 - 0.09))
+    assert np.all(np.diff(theory.hcs_viscosity_ratio(np.array([1.0, 0.9, 0.7, 0.5]), 3)) > 0)
+
+
+def test_green_kubo_of_a_known_correlation():
+    """An AR(1) series x_{k+1} = a x_k + √(1 − a²) ξ has C(τ) = a^(τ/h): the trapezoidal
+    integral of e^(−λ τ) C(τ) is h (1 + r)/(2 (1 − r)), r = a e^(−λ h); the error bar covers
+    the truth."""
+    rng = np.random.default_rng(3)
+    a, h, steps, k = 0.9, 0.1, 200_000, 3
+    x = np.empty((steps, k))
+    x[0] = rng.standard_normal(k)
+    noise = rng.standard_normal((steps, k)) * np.sqrt(1 - a * a)
+    for s in range(1, steps):
+        x[s] = a * x[s - 1] + noise[s]
+    for decay in (0.0, 0.5):
+        gk = transport.green_kubo(x, h, max_lag=15.0, decay=decay, blocks=10)
+        r = a * np.exp(-decay * h)
+        exact = h * (1 + r) / (2 * (1 - r))
+        assert abs(gk.integral - exact) < 4 * gk.integral_err
+        assert gk.integral_err < 0.05 * exact
+        assert gk.correlation[0] == pytest.approx(1.0, rel=0.02)
+    # replicas are the blocks
+    gk = transport.green_kubo(x.reshape(4, -1, k), h, max_lag=15.0)
+    assert gk.blocks == 4 and abs(gk.integral - h * 1.9 / 0.2) < 4 * gk.integral_err
+    with pytest.raises(InvalidParameterError, match="at least 4 max_lag"):
+        transport.green_kubo(x[:500], h, max_lag=15.0)
+    with pytest.raises(InvalidParameterError, match="step > 0"):
+        transport.green_kubo(x, -1.0, max_lag=1.0)
+
+
+def test_dsmc_stress_is_the_moments_definition():
+    run = dsmc.homogeneous(400, 3, 0.9, collisions_per_particle=2, stress_every=0.5, seed=2)
+    assert run.stress.shape == (5, 5) and run.stress_step == pytest.approx(0.5)
+    rng = np.random.default_rng(2)
+    v = rng.standard_normal((400, 3))
+    v -= v.mean(axis=0)
+    # the first row is of the start, which the run draws the same way
+    assert run.stress[0] == pytest.approx(kinetic_shear_stress(v), abs=1e-12)
+    with pytest.raises(InvalidParameterError, match="stress_every"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, stress_every=2.0)
+
+
+def _dsmc_green_kubo(dim, eps, n, cpp, seed):
+    run = dsmc.homogeneous(
+        n, dim, eps, collisions_per_particle=cpp, sample_every=10, stress_every=0.1, seed=seed
+    )
+    start = int(round(20 / run.stress_step))  # the scaling state set in
+    zeta = theory.haff_cooling_rate_per_collision(eps, dim)
+    gk = transport.green_kubo(
+        run.stress[start:], run.stress_step, max_lag=8.0, decay=zeta / 2, blocks=10
+    )
+    return n * gk.integral, n * gk.integral_err
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dsmc_viscosity_quick(dim):
+    """A short DSMC run (500 particles, 5000 collisions each, errors 3–6 %): N ∫ C = η ω/p
+    within 4 standard errors of the first-Sonine 1/ν_η for the elastic gas and of the cooling
+    gas's at ε = 0.7 (9 % above it in 2D, 15 % in 3D)."""
+    for eps in (1.0, 0.7):
+        value, err = _dsmc_green_kubo(dim, eps, 500, 5000, 1)
+        nu = theory.stress_relaxation_rate_per_collision(1.0, dim)
+        expected = theory.hcs_viscosity_ratio(eps, dim) / nu
+        assert abs(value - expected) < 4 * err
+        assert err < 0.07 * value
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dsmc_viscosity_of_the_cooling_state(dim):
+    """DSMC, 2000 particles, 2 × 10⁴ collisions each: the elastic gas's N ∫ C is the first
+    Sonine 1/ν_η times the known higher-Sonine factor (1.016 spheres, 1.022 disks) within 3σ
+    + 1 %, and the cooling gas at ε = 0.8 and 0.6 is η_HCS/η_elastic of Brey, Dufty, Kim &
+    Santos (Maxwellian) within 3σ + 2 %. Measured (3D): 1.2687 ± 0.0159 against 1.270;
+    1.3670 ± 0.0159 and 1.4923 ± 0.0246 against 1.3661 and 1.5121 (first Sonine)."""
+    nu = theory.stress_relaxation_rate_per_collision(1.0, dim)
+    elastic, elastic_err = _dsmc_green_kubo(dim, 1.0, 2000, 20000, 1)
+    sonine = {3: 1.016, 2: 1.022}[dim]
+    assert abs(elastic - sonine / nu) < 3 * elastic_err + 0.01 * sonine / nu
+    for eps in (0.8, 0.6):
+        value, err = _dsmc_green_kubo(dim, eps, 2000, 20000, 2)
+        expected = theory.hcs_viscosity_ratio(eps, dim) / nu
+        assert abs(value - expected) < 3 * err + 0.02 * expected
+
+
+def _engine_green_kubo(eps, n=1000, eta=0.01, replicas=4, cpp=2500, step=0.1):
+    """N ∫ C of spheres in the engine: ``replicas`` runs of ``cpp`` collisions per particle
+    after 10 of warm-up, the stress sampled every ``step``. (The true velocities of a cooling
+    run fall as e^(−ζ c/2): 2500 collisions per particle at ε = 0.6 end near T = 10⁻²³¹, above
+    the floating-point range's end.)"""
+    model = {} if eps == 1.0 else {"restitution": eps, "rescale_every": 20 * n}
+    chunk = int(round(step * n / 2))
+    series = []
+    for seed in range(replicas):
+        state = edmd.State.random(n, 3, packing_fraction=eta, seed=seed)
+        sim = edmd.Simulation(state, **model)
+        sim.run(collisions=10 * n)
+        rows = []
+        for _ in range(int(cpp / step)):
+            sim.run(collisions=chunk)
+            rows.append(kinetic_shear_stress(sim.velocities))
+        series.append(rows)
+    zeta = theory.haff_cooling_rate_per_collision(eps, 3)
+    gk = transport.green_kubo(np.array(series), step, max_lag=8.0, decay=zeta / 2)
+    return n * gk.integral, n * gk.integral_err
+
+
+@pytest.mark.slow
+def test_engine_viscosity_of_the_cooling_state():
+    """Spheres at η = 0.01 (a box of 3 mean free paths, far below the critical length), 1000 of
+    them: the elastic gas's N ∫ C within 3σ + 2 % of the dilute 1.016/ν_η (the density
+    changes it by about 1 %), and the cooling gas at ε = 0.6 above it by Brey et al.'s
+    η_HCS/η_elastic = 1.21 within 3σ + 2 %, and by more than 3σ. Measured: elastic 1.2721 ±
+    0.0178 (DSMC 1.2687 ± 0.0159); ε = 0.8 gave 1.3686 ± 0.0364 (DSMC 1.3670 ± 0.0159)."""
+    nu = theory.stress_relaxation_rate_per_collision(1.0, 3)
+    elastic, elastic_err = _engine_green_kubo(1.0)
+    assert abs(elastic - 1.016 / nu) < 3 * elastic_err + 0.02 * 1.016 / nu
+    cooling, cooling_err = _engine_green_kubo(0.6)
+    ratio = cooling / elastic
+    ratio_err = ratio * np.hypot(elastic_err / elastic, cooling_err / cooling)
+    expected = float(theory.hcs_viscosity_ratio(0.6, 3))
+    print(f"\nelastic {elastic:.4f} ± {elastic_err:.4f}; eps 0.6 {cooling:.4f} ± {cooling_err:.4f}")
+    assert abs(ratio - expected) < 3 * ratio_err + 0.02 * expected
+    assert cooling - elastic > 3 * np.hypot(elastic_err, cooling_err)
