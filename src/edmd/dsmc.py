@@ -91,8 +91,8 @@ class DSMCRun:
     smooth. ``msd``: the mean squared displacement about the mean (``track_displacements``),
     in units of the free path n σ^(d−1) = 1; it keeps its meaning per collision through a
     cooling run's rescalings (they speed the flights up and the clock down alike). ``stress``
-    (samples, k): the kinetic shear stress in units of T, every ``stress_step`` collisions per
-    particle from c = 0 (``stress_every``)."""
+    (samples, k) and ``heat_flux`` (samples, d): the kinetic shear stress and heat flux in
+    units of T, every ``stress_step`` collisions per particle from c = 0 (``stress_every``)."""
 
     dim: int
     n: int
@@ -107,6 +107,7 @@ class DSMCRun:
     a11: np.ndarray | None = None
     msd: np.ndarray | None = None
     stress: np.ndarray | None = None
+    heat_flux: np.ndarray | None = None
     stress_step: float | None = None
 
     def after(self, c_min: float) -> np.ndarray:
@@ -326,27 +327,42 @@ def _flush_all(v, x, since, t):
 
 
 @njit(cache=True)
-def _shear_stress(v, out):
-    """Into ``out``: :func:`edmd.moments.kinetic_shear_stress` of unit masses (the same
-    components, compiled because a Green–Kubo run samples it every few collisions; a test
-    holds the two equal)."""
+def _fluxes(v, out):
+    """Into ``out``: :func:`edmd.moments.kinetic_shear_stress` (the first 2 or 5 entries) and
+    :func:`edmd.moments.kinetic_heat_flux` (the last d) of unit masses: the same definitions,
+    compiled because a Green–Kubo run samples them every few collisions (a test holds them
+    equal)."""
     n, dim = v.shape
     mean = _mean_velocity(v)
     t = np.zeros((dim, dim))
+    q = np.zeros(dim)
+    e2 = np.zeros(dim)
     for i in range(n):
+        c2 = 0.0
         for a in range(dim):
-            ca = v[i, a] - mean[a]
+            e2[a] = v[i, a] - mean[a]
+            c2 += e2[a] * e2[a]
+        for a in range(dim):
             for b in range(a, dim):
-                t[a, b] += ca * (v[i, b] - mean[b])
-    scale = 1.0 / (t[0, 0] + t[1, 1] + (t[2, 2] if dim == 3 else 0.0)) * dim
+                t[a, b] += e2[a] * e2[b]
+            q[a] += 0.5 * c2 * e2[a]
+    trace = t[0, 0] + t[1, 1] + (t[2, 2] if dim == 3 else 0.0)
+    scale = dim / trace
+    k = 0
     out[0] = t[0, 1] * scale
     if dim == 2:
         out[1] = 0.5 * (t[0, 0] - t[1, 1]) * scale
-        return
-    out[1] = t[0, 2] * scale
-    out[2] = t[1, 2] * scale
-    out[3] = 0.5 * (t[0, 0] - t[1, 1]) * scale
-    out[4] = (t[0, 0] + t[1, 1] - 2.0 * t[2, 2]) / (2.0 * math.sqrt(3.0)) * scale
+        k = 2
+    else:
+        out[1] = t[0, 2] * scale
+        out[2] = t[1, 2] * scale
+        out[3] = 0.5 * (t[0, 0] - t[1, 1]) * scale
+        out[4] = (t[0, 0] + t[1, 1] - 2.0 * t[2, 2]) / (2.0 * math.sqrt(3.0)) * scale
+        k = 5
+    # Σ c (c²/2 − (d+2) T/2) = Σ c c²/2, since Σ c = 0; over N T^(3/2), T = trace/(d N)
+    temperature = trace / (dim * n)
+    for a in range(dim):
+        out[k + a] = q[a] / (n * temperature**1.5)
 
 
 @njit(cache=True)
@@ -390,9 +406,10 @@ def homogeneous(
     ``track_displacements`` integrates each particle's free flights (not with continuous
     noise, whose velocities change between collisions) and samples the mean squared
     displacement ``msd``: the Boltzmann equation's self-diffusion, D = lim MSD/(2 d t).
-    ``stress_every`` (collisions per particle) samples the kinetic shear stress in units of T,
-    :func:`edmd.moments.kinetic_shear_stress` (the Green–Kubo integrand of the shear
-    viscosity, :func:`edmd.analysis.transport.green_kubo`), that often: compiled, so it can
+    ``stress_every`` (collisions per particle) samples the kinetic shear stress and heat flux in
+    units of T, :func:`edmd.moments.kinetic_shear_stress` and ``kinetic_heat_flux`` (the
+    Green–Kubo integrands of the shear viscosity and the thermal conductivity,
+    :func:`edmd.analysis.transport.green_kubo`), that often: compiled, so it can
     be much more often than the other samples, which then fall on multiples of it.
     Deterministic for a given ``seed`` within one process (Numba's generator).
 
@@ -472,15 +489,15 @@ def homogeneous(
         per_stress = max(1, int(round(stress_every * n / 2)))
         sub = max(1, int(round(per_sample / per_stress)))
         per_sample = sub * per_stress
-        row = np.empty(5 if dim == 3 else 2)
-        _shear_stress(v, row)
+        row = np.empty((5 if dim == 3 else 2) + dim)
+        _fluxes(v, row)
         stress.append(row.copy())
     scaled = False
     for k in range(1, samples + 1):
         for _ in range(sub):
             _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_stress, state)
             if stress_every is not None:
-                _shear_stress(v, row)
+                _fluxes(v, row)
                 stress.append(row.copy())
         if xi > 0.0 and rate == 0.0:
             _catch_up_all(v, touched, clock[0], xi)
@@ -520,6 +537,7 @@ def homogeneous(
         a2_rotational=None if spins is None else spins[:, 1],
         a11=None if spins is None else spins[:, 2],
         msd=np.array(msd) if track_displacements else None,
-        stress=np.array(stress) if stress_every is not None else None,
+        stress=np.array(stress)[:, :-dim] if stress_every is not None else None,
+        heat_flux=np.array(stress)[:, -dim:] if stress_every is not None else None,
         stress_step=2.0 * per_stress / n if stress_every is not None else None,
     )

@@ -20,6 +20,7 @@ import numpy as np
 from .errors import InvalidParameterError
 
 __all__ = [
+    "kinetic_heat_flux",
     "kinetic_shear_stress",
     "kinetic_temperature",
     "mass_array",
@@ -168,4 +169,23 @@ def kinetic_shear_stress(velocities, masses=1.0) -> np.ndarray:
     tensor = np.einsum("sna,snb->sab", u, u) * m0
     temperature = np.trace(tensor, axis1=1, axis2=2) / u.shape[2]
     out = traceless_components(tensor / temperature[:, None, None])
+    return out[0] if np.ndim(velocities) == 2 else out
+
+
+def kinetic_heat_flux(velocities, masses=1.0) -> np.ndarray:
+    """The kinetic heat flux of each snapshot in units of its temperature:
+    Σ c (m c²/2 − (d + 2) T/2)/(N T^(3/2)) × √m̄, c the velocities about the centre of mass
+    (the energy carried less the enthalpy's convection); (d,) for one snapshot (N, d), (S, d)
+    for (S, N, d). Scale-free like :func:`kinetic_shear_stress`; each component's variance is
+    (d + 2)/(2N) for a Maxwellian of equal masses."""
+    v = velocity_array(velocities)
+    m = mass_array(masses, v.shape[1])
+    vcm = np.einsum("n,snd->sd", m, v) / m.sum()
+    c = v - vcm[:, None, :]
+    d = c.shape[2]
+    energy = 0.5 * m[None, :] * np.sum(c * c, axis=2)  # (S, N)
+    temperature = 2.0 * energy.mean(axis=1) / d  # (S,)
+    excess = energy - 0.5 * (d + 2) * temperature[:, None]
+    flux = np.einsum("sn,snd->sd", excess, c) / c.shape[1]
+    out = flux * np.sqrt(m.mean()) / temperature[:, None] ** 1.5
     return out[0] if np.ndim(velocities) == 2 else out

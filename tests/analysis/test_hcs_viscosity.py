@@ -10,7 +10,7 @@ import edmd
 from edmd import dsmc
 from edmd.analysis import theory, transport
 from edmd.errors import InvalidParameterError
-from edmd.moments import kinetic_shear_stress
+from edmd.moments import kinetic_heat_flux, kinetic_shear_stress
 
 
 def _rate_from_the_rule(dim, eps, shear=0.2, pairs=2_000_000, seed=1):
@@ -42,6 +42,49 @@ def test_stress_relaxation_rate_is_the_collision_rules_average(dim, eps):
     assert _rate_from_the_rule(dim, eps) == pytest.approx(
         theory.stress_relaxation_rate_per_collision(eps, dim), rel=0.012
     )
+
+
+def _linear_rates(dim, eps, pairs=2_000_000, repeats=3, seed=5):
+    """(ν_η, ν_κ): the rule's linear response. Pairs from a Maxwellian weighted by
+    1 + k (h(c₁) + h(c₂)) carry the flux k ⟨h²⟩ (h = c_x c_y, variance 1, or the heat flux
+    c_x (c²/2 − (d + 2)/2), variance (d + 2)/2); to first order in k the flux changes per
+    collision by k E[|g·n| Δh (h₁ + h₂)]/E[|g·n|] (the Maxwellian part changes no flux), and
+    per collision per particle by half that."""
+    rng = np.random.default_rng(seed)
+    fluxes = {
+        "stress": (lambda c: c[:, 0] * c[:, 1], 1.0),
+        "heat": (
+            lambda c: c[:, 0] * (0.5 * np.sum(c * c, axis=1) - 0.5 * (dim + 2)),
+            0.5 * (dim + 2),
+        ),
+    }
+    sums = dict.fromkeys(fluxes, 0.0)
+    rate = 0.0
+    for _ in range(repeats):
+        v1, v2 = rng.standard_normal((2, pairs, dim))
+        n = rng.standard_normal((pairs, dim))
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        gn = np.sum((v1 - v2) * n, axis=1)
+        n[gn > 0] *= -1
+        gn = -np.abs(gn)
+        kick = (0.5 * (1.0 + eps) * gn)[:, None] * n
+        u1, u2 = v1 - kick, v2 + kick
+        for key, (h, _) in fluxes.items():
+            change = h(u1) + h(u2) - h(v1) - h(v2)
+            sums[key] += np.sum(np.abs(gn) * change * (h(v1) + h(v2)))
+        rate += np.sum(np.abs(gn))
+    return tuple(-sums[key] / rate / 2.0 / var for key, (_, var) in fluxes.items())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("eps", [1.0, 0.8, 0.3])
+def test_heat_flux_relaxation_rate_is_the_collision_rules_linear_response(dim, eps):
+    """ν_κ = (4/(d+2))((1 + ε)/d)((d − 1)/2 + (3/16)(d + 8)(1 − ε)) and ν_η, both to 1 %."""
+    nu_eta, nu_kappa = _linear_rates(dim, eps)
+    assert nu_kappa == pytest.approx(
+        theory.heat_flux_relaxation_rate_per_collision(eps, dim), rel=0.01
+    )
+    assert nu_eta == pytest.approx(theory.stress_relaxation_rate_per_collision(eps, dim), rel=0.01)
 
 
 def test_viscosity_ratio_limits():
@@ -78,14 +121,16 @@ def test_green_kubo_of_a_known_correlation():
         transport.green_kubo(x, -1.0, max_lag=1.0)
 
 
-def test_dsmc_stress_is_the_moments_definition():
+def test_dsmc_fluxes_are_the_moments_definitions():
     run = dsmc.homogeneous(400, 3, 0.9, collisions_per_particle=2, stress_every=0.5, seed=2)
     assert run.stress.shape == (5, 5) and run.stress_step == pytest.approx(0.5)
+    assert run.heat_flux.shape == (5, 3)
     rng = np.random.default_rng(2)
     v = rng.standard_normal((400, 3))
     v -= v.mean(axis=0)
     # the first row is of the start, which the run draws the same way
     assert run.stress[0] == pytest.approx(kinetic_shear_stress(v), abs=1e-12)
+    assert run.heat_flux[0] == pytest.approx(kinetic_heat_flux(v), abs=1e-12)
     with pytest.raises(InvalidParameterError, match="stress_every"):
         dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, stress_every=2.0)
 

@@ -42,6 +42,7 @@ __all__ = [
     "enskog_thermal_conductivity",
     "enskog_self_diffusion",
     "hcs_viscosity_ratio",
+    "heat_flux_relaxation_rate_per_collision",
     "stress_relaxation_rate_per_collision",
     "SELF_DIFFUSION_SONINE",
     "hcs_self_diffusion",
@@ -568,6 +569,23 @@ def stress_relaxation_rate_per_collision(eps, dim):
     d = _dim(dim)
     e = _eps(eps)
     return _out(3.0 / (d * (d + 2)) * (1.0 - e + 2.0 * d / 3.0) * (1.0 + e))
+
+
+def heat_flux_relaxation_rate_per_collision(eps, dim):
+    """ν_κ per collision per particle (c = 2C/N): the rate at which collisions relax the heat
+    flux of a dilute gas of smooth inelastic disks or spheres (Maxwellian, first Sonine):
+
+    ν_κ = (4/(d + 2)) ((1 + ε)/d) ((d − 1)/2 + (3/16)(d + 8)(1 − ε)),
+
+    ν_κ* ν_0/ω with ν_κ* of Brey, Dufty, Kim & Santos (1998) in d dimensions (a2 = 0):
+    (d − 1)/d for the elastic gas, where λ₀/η₀ = d(d + 2)/(2(d − 1)). tests/analysis/
+    test_hcs_viscosity.py checks it against the collision rule's linear response. (The
+    cooling gas's conductivity, p/(ν_κ − 2ζ) times a2 terms in the first Sonine
+    approximation, is not here: DSMC's heat-flux Green–Kubo integral lies 4–10 % below the
+    Maxwellian value at ε = 0.6–0.8, the size of the a2 terms; README.) Dimensionless."""
+    d = _dim(dim)
+    e = _eps(eps)
+    return _out(4.0 / (d + 2) * (1.0 + e) / d * (0.5 * (d - 1) + 3.0 / 16.0 * (d + 8) * (1.0 - e)))
 
 
 def hcs_viscosity_ratio(eps, dim):

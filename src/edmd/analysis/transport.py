@@ -251,9 +251,10 @@ def green_kubo(flux, step: float, *, max_lag: float, decay: float = 0.0, blocks:
         raise InvalidParameterError(
             f"flux must be finite samples of shape (S, k) or (R, S, k), got {np.shape(flux)}"
         )
-    if not (step > 0 and max_lag >= step and decay >= 0):
+    if not (step > 0 and max_lag >= step and np.isfinite(decay)):
         raise InvalidParameterError(
-            f"need step > 0, max_lag >= step and decay >= 0, got {step!r}, {max_lag!r}, {decay!r}"
+            f"need step > 0, max_lag >= step and a finite decay, got {step!r}, {max_lag!r}, "
+            f"{decay!r}"
         )
     lags = int(round(max_lag / step)) + 1
     if x.shape[0] >= 2:
