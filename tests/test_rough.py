@@ -246,6 +246,41 @@ def test_perfectly_rough_elastic_conserves_energy_and_momentum(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_total_angular_momentum_is_conserved_away_from_the_boundaries(dim):
+    """A cluster of rough, inelastic grains of mixed masses in the middle of a large periodic
+    box, run while no grain reaches an image: the spins change, but spin plus orbital angular
+    momentum about the origin, Σ I ω + Σ m r × v (r unwrapped), stays to round-off, whatever ε
+    and β (every impulse acts at the contact point, equal and opposite). (Across a periodic
+    boundary the pair's separation differs from the contact by a box vector, so the total is
+    conserved only up to those image terms; a cluster away from the boundaries has none.)"""
+    side, k = 200.0, (6 if dim == 2 else 4)
+    axes = np.meshgrid(*[np.arange(k)] * dim, indexing="ij")
+    grid = np.stack(axes, -1).reshape(-1, dim) * 1.15 + side / 2 - k * 0.575
+    rng = np.random.default_rng(1)
+    n = len(grid)
+    v = rng.standard_normal((n, dim))
+    state = edmd.State(grid, v - v.mean(0), np.full(dim, side), np.ones(n), rng.uniform(0.5, 2, n))
+    state.angular_velocities = rng.normal(size=state.angular_velocities.shape)
+    sim = edmd.Simulation(state, restitution=0.8, roughness=R.ConstantRoughness(0.5))
+
+    def angular_momentum():
+        r, u, m = sim.state.unwrapped_positions, sim.velocities, sim.state.masses
+        spin = sim.moments_of_inertia[:, None] * sim.angular_velocities
+        if dim == 2:
+            orbital = np.sum(m * (r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0]))
+            return orbital + spin.sum(), spin.sum()
+        return np.sum(m[:, None] * np.cross(r, u), axis=0) + spin.sum(axis=0), spin.sum(axis=0)
+
+    total0, spin0 = angular_momentum()
+    sim.run(time=10.0)
+    total, spin = angular_momentum()
+    assert sim.collisions > 40
+    assert np.abs(sim.state.unwrapped_positions - side / 2).max() < side / 2 - 1
+    np.testing.assert_allclose(total, total0, rtol=1e-10, atol=1e-10)
+    assert np.max(np.abs(spin - spin0)) > 0.1
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_dissipated_energy_is_the_total_energy_lost(dim):
     state = rough_state(dim, 150, seed=4)
     sim = edmd.Simulation(state, restitution=0.85, roughness=R.ConstantRoughness(0.3))
