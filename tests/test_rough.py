@@ -246,7 +246,8 @@ def test_perfectly_rough_elastic_conserves_energy_and_momentum(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_total_angular_momentum_is_conserved_away_from_the_boundaries(dim):
+@pytest.mark.parametrize(("eps", "beta"), [(0.8, 0.5), (1.0, 1.0), (0.6, -0.3)])
+def test_total_angular_momentum_is_conserved_away_from_the_boundaries(dim, eps, beta):
     """A cluster of rough, inelastic grains of mixed masses in the middle of a large periodic
     box, run while no grain reaches an image: the spins change, but spin plus orbital angular
     momentum about the origin, Σ I ω + Σ m r × v (r unwrapped), stays to round-off, whatever ε
@@ -261,7 +262,7 @@ def test_total_angular_momentum_is_conserved_away_from_the_boundaries(dim):
     v = rng.standard_normal((n, dim))
     state = edmd.State(grid, v - v.mean(0), np.full(dim, side), np.ones(n), rng.uniform(0.5, 2, n))
     state.angular_velocities = rng.normal(size=state.angular_velocities.shape)
-    sim = edmd.Simulation(state, restitution=0.8, roughness=R.ConstantRoughness(0.5))
+    sim = edmd.Simulation(state, restitution=eps, roughness=R.ConstantRoughness(beta))
 
     def angular_momentum():
         r, u, m = sim.state.unwrapped_positions, sim.velocities, sim.state.masses
@@ -649,7 +650,7 @@ def dsmc_hcs(dim, eps, beta, c_lo, c_hi, seeds, n=10000):
 
 #: the measured HCS ratio lies up to 6 % below the Maxwellian theory (the velocity and spin
 #: distributions are not Gaussian: DSMC of the Boltzmann equation lies as far below it,
-#: −4.6 … +0.7 %, for the (ε, β) below), while the cooling rate per collision agrees within 1 %
+#: −5.0 … +0.5 %, for the (ε, β) below), while the cooling rate per collision agrees within 1 %
 HCS_TOL = 0.07
 RATE_TOL = 0.03
 #: the engine's ratio against DSMC's (the same window of c from the same start): within 3

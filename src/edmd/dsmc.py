@@ -89,10 +89,11 @@ class DSMCRun:
     given) also samples T_rot = q ⟨s²⟩/f (s = (σ/2) ω, f = 1 in 2D and 3 in 3D), the spins' a2
     and the velocity–spin cumulant a11 (:func:`edmd.moments.spin_cumulants`); None when
     smooth. ``msd``: the mean squared displacement about the mean (``track_displacements``),
-    in units of the free path n σ^(d−1) = 1; it keeps its meaning per collision through a
+    lengths in units of 1/(n σ^(d−1)); it keeps its meaning per collision through a
     cooling run's rescalings (they speed the flights up and the clock down alike). ``stress``
-    (samples, k) and ``heat_flux`` (samples, d): the kinetic shear stress and heat flux in
-    units of T, every ``stress_step`` collisions per particle from c = 0 (``stress_every``)."""
+    (rows, k) and ``heat_flux`` (rows, d): the kinetic shear stress in units of T (k = 2
+    components in 2D, 5 in 3D) and the heat flux in units of T^(3/2), one row every
+    ``stress_step`` collisions per particle from c = 0 (``stress_every``)."""
 
     dim: int
     n: int
@@ -334,35 +335,39 @@ def _fluxes(v, out):
     equal)."""
     n, dim = v.shape
     mean = _mean_velocity(v)
-    t = np.zeros((dim, dim))
-    q = np.zeros(dim)
-    e2 = np.zeros(dim)
+    # the speed scale first, so that a long-cooled gas neither underflows nor loses digits
+    scale = 0.0
+    for i in range(n):
+        for a in range(dim):
+            scale = max(scale, abs(v[i, a] - mean[a]))
+    stress = np.zeros((dim, dim))  # Σ c_a c_b
+    energy_flux = np.zeros(dim)  # Σ c c²/2
+    c = np.zeros(dim)
     for i in range(n):
         c2 = 0.0
         for a in range(dim):
-            e2[a] = v[i, a] - mean[a]
-            c2 += e2[a] * e2[a]
+            c[a] = (v[i, a] - mean[a]) / scale
+            c2 += c[a] * c[a]
         for a in range(dim):
             for b in range(a, dim):
-                t[a, b] += e2[a] * e2[b]
-            q[a] += 0.5 * c2 * e2[a]
-    trace = t[0, 0] + t[1, 1] + (t[2, 2] if dim == 3 else 0.0)
-    scale = dim / trace
-    k = 0
-    out[0] = t[0, 1] * scale
+                stress[a, b] += c[a] * c[b]
+            energy_flux[a] += 0.5 * c2 * c[a]
+    trace = stress[0, 0] + stress[1, 1] + (stress[2, 2] if dim == 3 else 0.0)
+    per_t = dim / trace  # 1/(N T)
+    out[0] = stress[0, 1] * per_t
     if dim == 2:
-        out[1] = 0.5 * (t[0, 0] - t[1, 1]) * scale
-        k = 2
+        out[1] = 0.5 * (stress[0, 0] - stress[1, 1]) * per_t
+        first_heat = 2
     else:
-        out[1] = t[0, 2] * scale
-        out[2] = t[1, 2] * scale
-        out[3] = 0.5 * (t[0, 0] - t[1, 1]) * scale
-        out[4] = (t[0, 0] + t[1, 1] - 2.0 * t[2, 2]) / (2.0 * math.sqrt(3.0)) * scale
-        k = 5
+        out[1] = stress[0, 2] * per_t
+        out[2] = stress[1, 2] * per_t
+        out[3] = 0.5 * (stress[0, 0] - stress[1, 1]) * per_t
+        out[4] = (stress[0, 0] + stress[1, 1] - 2.0 * stress[2, 2]) / (2.0 * math.sqrt(3.0)) * per_t
+        first_heat = 5
     # Σ c (c²/2 − (d+2) T/2) = Σ c c²/2, since Σ c = 0; over N T^(3/2), T = trace/(d N)
     temperature = trace / (dim * n)
     for a in range(dim):
-        out[k + a] = q[a] / (n * temperature**1.5)
+        out[first_heat + a] = energy_flux[a] / (n * temperature**1.5)
 
 
 @njit(cache=True)
@@ -406,11 +411,12 @@ def homogeneous(
     ``track_displacements`` integrates each particle's free flights (not with continuous
     noise, whose velocities change between collisions) and samples the mean squared
     displacement ``msd``: the Boltzmann equation's self-diffusion, D = lim MSD/(2 d t).
-    ``stress_every`` (collisions per particle) samples the kinetic shear stress and heat flux in
-    units of T, :func:`edmd.moments.kinetic_shear_stress` and ``kinetic_heat_flux`` (the
-    Green–Kubo integrands of the shear viscosity and the thermal conductivity,
-    :func:`edmd.analysis.transport.green_kubo`), that often: compiled, so it can
-    be much more often than the other samples, which then fall on multiples of it.
+    ``stress_every`` (collisions per particle; it must divide ``sample_every``) samples the
+    kinetic shear stress and heat flux in units of T and T^(3/2),
+    :func:`edmd.moments.kinetic_shear_stress` and ``kinetic_heat_flux`` (the Green–Kubo
+    integrands of the shear viscosity and the thermal conductivity,
+    :func:`edmd.analysis.transport.green_kubo`), that often: compiled, so it can be much more
+    often than the other samples.
     Deterministic for a given ``seed`` within one process (Numba's generator).
 
     Example: the white-noise steady state of spheres at ε = 0.8::
@@ -479,27 +485,31 @@ def homogeneous(
     temps, a2s = [kinetic_temperature(v)], [sonine_a2(v)]
     spin_rows = [_spin_moments(v, s, q, dim)] if rough else []
     msd = [0.0]
-    stress = []
-    sub, per_stress = 1, per_sample
+    flux_rows = []  # the shear stress's 2 (2D) or 5 (3D) components, then the heat flux's d
+    flux_samples, per_flux = 1, per_sample  # flux samples per sample, collisions between them
+    continuous = xi > 0.0 and rate == 0.0
     if stress_every is not None:
-        if not (stress_every > 0 and stress_every <= sample_every):
+        per_flux = max(1, int(round(stress_every * n / 2)))
+        if not (stress_every > 0 and per_sample % per_flux == 0):
             raise InvalidParameterError(
-                f"stress_every must be > 0 and at most sample_every, got {stress_every!r}"
+                f"stress_every must divide sample_every: {per_sample} collisions between "
+                f"samples, {per_flux} between stress samples (stress_every={stress_every!r})"
             )
-        per_stress = max(1, int(round(stress_every * n / 2)))
-        sub = max(1, int(round(per_sample / per_stress)))
-        per_sample = sub * per_stress
+        flux_samples = per_sample // per_flux
         row = np.empty((5 if dim == 3 else 2) + dim)
         _fluxes(v, row)
-        stress.append(row.copy())
+        flux_rows.append(row.copy())
     scaled = False
     for k in range(1, samples + 1):
-        for _ in range(sub):
-            _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_stress, state)
+        for _ in range(flux_samples):
+            _run(v, s, x, since, touched, clock, eps, kernel_roughness, xi, rate, per_flux, state)
             if stress_every is not None:
+                if continuous:
+                    # every particle's Brownian increment up to now first (exact)
+                    _catch_up_all(v, touched, clock[0], xi)
                 _fluxes(v, row)
-                stress.append(row.copy())
-        if xi > 0.0 and rate == 0.0:
+                flux_rows.append(row.copy())
+        if continuous:
             _catch_up_all(v, touched, clock[0], xi)
         T = kinetic_temperature(v)
         cs.append(2.0 * k * per_sample / n)
@@ -537,7 +547,7 @@ def homogeneous(
         a2_rotational=None if spins is None else spins[:, 1],
         a11=None if spins is None else spins[:, 2],
         msd=np.array(msd) if track_displacements else None,
-        stress=np.array(stress)[:, :-dim] if stress_every is not None else None,
-        heat_flux=np.array(stress)[:, -dim:] if stress_every is not None else None,
-        stress_step=2.0 * per_stress / n if stress_every is not None else None,
+        stress=np.array(flux_rows)[:, :-dim] if stress_every is not None else None,
+        heat_flux=np.array(flux_rows)[:, -dim:] if stress_every is not None else None,
+        stress_step=2.0 * per_flux / n if stress_every is not None else None,
     )

@@ -165,10 +165,13 @@ def kinetic_shear_stress(velocities, masses=1.0) -> np.ndarray:
     :func:`traceless_components` of Σ m c_a c_b/(N T), c the velocities about the centre of
     mass; (k,) for one snapshot (N, d), (S, k) for (S, N, d). Scale-free, so that a cooling gas
     gives a stationary series; its variance is (1 + a2)/N (1/N for a Maxwellian)."""
-    u, m0 = reduced_velocities(velocities, masses, True)
-    tensor = np.einsum("sna,snb->sab", u, u) * m0
-    temperature = np.trace(tensor, axis1=1, axis2=2) / u.shape[2]
-    out = traceless_components(tensor / temperature[:, None, None])
+    u, _ = reduced_velocities(velocities, masses, True)
+    # in units of each snapshot's speed scale first: a long-cooled gas (T ~ 1e-230) would
+    # lose its digits in the products
+    u = u / np.sqrt(np.mean(u * u, axis=(1, 2), keepdims=True))
+    tensor = np.einsum("sna,snb->sab", u, u)  # Σ m c_a c_b, in units of m̄ times the scale²
+    n_t = np.trace(tensor, axis1=1, axis2=2) / u.shape[2]  # N T in the same units
+    out = traceless_components(tensor / n_t[:, None, None])
     return out[0] if np.ndim(velocities) == 2 else out
 
 
@@ -182,6 +185,8 @@ def kinetic_heat_flux(velocities, masses=1.0) -> np.ndarray:
     m = mass_array(masses, v.shape[1])
     vcm = np.einsum("n,snd->sd", m, v) / m.sum()
     c = v - vcm[:, None, :]
+    # in units of each snapshot's speed scale first (T^(3/2) of a long-cooled gas underflows)
+    c = c / np.sqrt(np.mean(c * c, axis=(1, 2), keepdims=True))
     d = c.shape[2]
     energy = 0.5 * m[None, :] * np.sum(c * c, axis=2)  # (S, N)
     temperature = 2.0 * energy.mean(axis=1) / d  # (S,)

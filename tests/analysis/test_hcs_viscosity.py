@@ -121,18 +121,24 @@ def test_green_kubo_of_a_known_correlation():
         transport.green_kubo(x, -1.0, max_lag=1.0)
 
 
-def test_dsmc_fluxes_are_the_moments_definitions():
-    run = dsmc.homogeneous(400, 3, 0.9, collisions_per_particle=2, stress_every=0.5, seed=2)
-    assert run.stress.shape == (5, 5) and run.stress_step == pytest.approx(0.5)
-    assert run.heat_flux.shape == (5, 3)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dsmc_fluxes_are_the_moments_definitions(dim):
+    run = dsmc.homogeneous(400, dim, 0.9, collisions_per_particle=2, stress_every=0.5, seed=2)
+    k = 5 if dim == 3 else 2
+    assert run.stress.shape == (5, k) and run.stress_step == pytest.approx(0.5)
+    assert run.heat_flux.shape == (5, dim)
     rng = np.random.default_rng(2)
-    v = rng.standard_normal((400, 3))
+    v = rng.standard_normal((400, dim))
     v -= v.mean(axis=0)
     # the first row is of the start, which the run draws the same way
     assert run.stress[0] == pytest.approx(kinetic_shear_stress(v), abs=1e-12)
     assert run.heat_flux[0] == pytest.approx(kinetic_heat_flux(v), abs=1e-12)
-    with pytest.raises(InvalidParameterError, match="stress_every"):
-        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, stress_every=2.0)
+    # scale-free down to a long-cooled gas's speeds (T ~ 1e-230)
+    tiny = 1e-115 * v
+    assert kinetic_shear_stress(tiny) == pytest.approx(kinetic_shear_stress(v), rel=1e-12)
+    assert kinetic_heat_flux(tiny) == pytest.approx(kinetic_heat_flux(v), rel=1e-12)
+    with pytest.raises(InvalidParameterError, match="stress_every must divide"):
+        dsmc.homogeneous(100, 2, 0.9, collisions_per_particle=1, stress_every=0.3)
 
 
 def _dsmc_green_kubo(dim, eps, n, cpp, seed):
@@ -151,7 +157,9 @@ def _dsmc_green_kubo(dim, eps, n, cpp, seed):
 def test_dsmc_viscosity_quick(dim):
     """A short DSMC run (500 particles, 5000 collisions each, errors 3–6 %): N ∫ C = η ω/p
     within 4 standard errors of the first-Sonine 1/ν_η for the elastic gas and of the cooling
-    gas's at ε = 0.7 (9 % above it in 2D, 15 % in 3D)."""
+    gas's at ε = 0.7. The cooling gas lies only 9 % (2D) or 15 % (3D) above the elastic one,
+    so this catches a wrong clock, normalisation or sign of the weight; the slow tests tell
+    the cooling state's value apart."""
     for eps in (1.0, 0.7):
         value, err = _dsmc_green_kubo(dim, eps, 500, 5000, 1)
         nu = theory.stress_relaxation_rate_per_collision(1.0, dim)
@@ -206,7 +214,7 @@ def test_engine_viscosity_of_the_cooling_state():
     them: the elastic gas's N ∫ C within 3σ + 2 % of the dilute 1.016/ν_η (the density
     changes it by about 1 %), and the cooling gas at ε = 0.6 above it by Brey et al.'s
     η_HCS/η_elastic = 1.21 within 3σ + 2 %, and by more than 3σ. Measured: elastic 1.2721 ±
-    0.0178 (DSMC 1.2687 ± 0.0159); ε = 0.8 gave 1.3686 ± 0.0364 (DSMC 1.3670 ± 0.0159)."""
+    0.0178 (DSMC 1.2687 ± 0.0159), ε = 0.6 1.5089 ± 0.0515 (first Sonine 1.5121)."""
     nu = theory.stress_relaxation_rate_per_collision(1.0, 3)
     elastic, elastic_err = _engine_green_kubo(1.0)
     assert abs(elastic - 1.016 / nu) < 3 * elastic_err + 0.02 * 1.016 / nu

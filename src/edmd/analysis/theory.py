@@ -493,8 +493,8 @@ def enskog_thermal_conductivity(eta, temperature=1.0, mass=1.0, diameter=1.0, *,
 #: docs/derivations/self_diffusion_sonine.py: the series runs 1, 59/58 = 1.01724, 1.01869,
 #: 1.01890, ... → 1.01895 (3D) and 1, 43/42 = 1.02381, 1.02644, ... → 1.02709 (2D). The 3D value
 #: is the 1.01896 used in the hard-sphere simulation literature to correct Enskog's D to the
-#: dilute limit. Independently, DSMC's free flights (tests/test_dsmc.py) give 1.016 ± 0.004 and
-#: 1.025 ± 0.003.
+#: dilute limit. Independently, DSMC's free flights (the slow test in tests/test_dsmc.py) give
+#: 1.0198 ± 0.0009 (12 runs of 10⁵ spheres) and 1.0278 ± 0.0029 (4 runs of 10⁵ disks).
 SELF_DIFFUSION_SONINE = {3: 1.01895, 2: 1.02709}
 
 
@@ -564,8 +564,8 @@ def stress_relaxation_rate_per_collision(eps, dim):
     Brey, Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998) (3D: (3 − ε)(1 + ε)/4) and of
     Garzó & Dufty, Phys. Rev. E 59, 5895 (1999) for d dimensions, and ν_0/ω = 4/(d + 2) (η_0
     the first-approximation viscosity, ω the collision frequency). 0.8 for elastic spheres,
-    1 for elastic disks. tests/analysis/test_transport.py checks it against an average of the
-    engine's collision rule over a sheared Gaussian. Dimensionless."""
+    1 for elastic disks. tests/analysis/test_hcs_viscosity.py checks it against the collision
+    rule averaged over a sheared Gaussian and against its linear response. Dimensionless."""
     d = _dim(dim)
     e = _eps(eps)
     return _out(3.0 / (d * (d + 2)) * (1.0 - e + 2.0 * d / 3.0) * (1.0 + e))
@@ -578,10 +578,11 @@ def heat_flux_relaxation_rate_per_collision(eps, dim):
     ν_κ = (4/(d + 2)) ((1 + ε)/d) ((d − 1)/2 + (3/16)(d + 8)(1 − ε)),
 
     ν_κ* ν_0/ω with ν_κ* of Brey, Dufty, Kim & Santos (1998) in d dimensions (a2 = 0):
-    (d − 1)/d for the elastic gas, where λ₀/η₀ = d(d + 2)/(2(d − 1)). tests/analysis/
+    ν_κ* = (d − 1)/d for the elastic gas, where λ₀/η₀ = d(d + 2)/(2(d − 1)), so ν_κ = 8/15 for
+    elastic spheres and 1/2 for elastic disks. tests/analysis/
     test_hcs_viscosity.py checks it against the collision rule's linear response. (The
     cooling gas's conductivity, p/(ν_κ − 2ζ) times a2 terms in the first Sonine
-    approximation, is not here: DSMC's heat-flux Green–Kubo integral lies 4–10 % below the
+    approximation, is not here: DSMC's heat-flux Green–Kubo integral lies 4–8 % below the
     Maxwellian value at ε = 0.6–0.8, the size of the a2 terms; README.) Dimensionless."""
     d = _dim(dim)
     e = _eps(eps)
@@ -603,7 +604,8 @@ def hcs_viscosity_ratio(eps, dim):
     e = _eps(eps)
     nu = np.asarray(stress_relaxation_rate_per_collision(e, d))
     nu_elastic = float(stress_relaxation_rate_per_collision(1.0, d))
-    return _out(nu_elastic / (nu - 0.5 * (1.0 - e * e) / d))
+    zeta = np.asarray(haff_cooling_rate_per_collision(e, d))
+    return _out(nu_elastic / (nu - 0.5 * zeta))
 
 
 def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):

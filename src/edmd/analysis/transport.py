@@ -270,13 +270,13 @@ def green_kubo(flux, step: float, *, max_lag: float, decay: float = 0.0, blocks:
         )
     tau = np.arange(lags) * step
     weight = np.exp(-decay * tau)
-    values = [np.trapezoid(_correlation(p, lags) * weight, tau) for p in parts]
-    series = x.reshape(-1, x.shape[2]) if x.shape[0] == 1 else None
-    correlation = (
-        _correlation(series, lags)
-        if series is not None
-        else np.mean([_correlation(p, lags) for p in parts], axis=0)
-    )
+    per_part = [_correlation(p, lags) for p in parts]
+    # the trapezoidal rule over the lags, written out (np.trapezoid needs NumPy 2)
+    values = [
+        step * (np.sum(c * weight) - 0.5 * (c[0] * weight[0] + c[-1] * weight[-1]))
+        for c in per_part
+    ]
+    correlation = _correlation(x[0], lags) if x.shape[0] == 1 else np.mean(per_part, axis=0)
     return GreenKubo(
         lags=tau,
         correlation=correlation,
