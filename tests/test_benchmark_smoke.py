@@ -186,3 +186,15 @@ def test_sheared_example_runs(tmp_path):
     ]
     assert len(ratios) == 2, out
     assert abs(ratios[1] / ratios[0] - 1) < 0.2, out  # T ∝ γ̇²
+
+
+def test_hcs_viscosity_example_runs(tmp_path):
+    """examples/hcs_viscosity.py (the cooling gas's shear viscosity by Green–Kubo, DSMC only in
+    its quick mode) runs end to end, writes its figure, and its DSMC values lie near the
+    theory (quick errors 2–4 %)."""
+    out = _run_example("hcs_viscosity.py", tmp_path)
+    assert (tmp_path / "hcs_viscosity.png").stat().st_size > 10_000
+    rows = _rows(out, ("1.00", "0.90", "0.80", "0.70", "0.60"))
+    assert len(rows) == 5, out
+    for row in rows:  # "eps  theory  dsmc ± err  -"
+        assert abs(float(row[2]) - float(row[1])) < 5 * float(row[4]), out
