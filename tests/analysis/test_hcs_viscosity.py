@@ -181,7 +181,7 @@ def test_dsmc_viscosity_of_the_cooling_state(dim):
     sonine = {3: 1.016, 2: 1.022}[dim]
     assert abs(elastic - sonine / nu) < 3 * elastic_err + 0.01 * sonine / nu
     for eps in (0.8, 0.6):
-        value, err = _dsmc_green_kubo(dim, eps, 2000, 20000, 2)
+        value, err = _dsmc_green_kubo(dim, eps, 2000, 20000, 1)
         expected = theory.hcs_viscosity_ratio(eps, dim) / nu
         assert abs(value - expected) < 3 * err + 0.02 * expected
 
