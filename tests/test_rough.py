@@ -689,6 +689,51 @@ def test_hcs_temperature_ratio_against_maxwellian_theory_and_dsmc_more(dim, eps,
     check_hcs(dim, eps, beta, 12)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("beta", [0.0, 0.5, -0.5])
+def test_white_noise_temperature_ratio_against_theory_and_dsmc(dim, beta):
+    """Rough grains heated by white noise on their velocities settle at T_rot/T_tr =
+    q (1 + β)/(1 + 2q − β) in the Maxwellian approximation (the spins' own balance, whatever ε).
+    The Boltzmann equation (DSMC, continuous noise) lies 0.5–3 % below it, and the engine
+    (η = 0.02, ten kicks per collision) on DSMC's value within 3 % plus 3 standard errors.
+    Measured: DSMC −2.7 … −0.5 %, the engine within 2.1 % of DSMC."""
+    eps = 0.8
+    r_th = theory.rough_white_noise_temperature_ratio(beta, dim)
+    boltzmann = dsmc.homogeneous(
+        5000,
+        dim,
+        eps,
+        collisions_per_particle=60,
+        driving=edmd.WhiteNoise(1.0, 1.0),
+        roughness=beta,
+        spin_temperature=r_th,
+        sample_every=0.5,
+        seed=1,
+    )
+    r_dsmc = boltzmann.temperature_ratio[boltzmann.c >= 10].mean()
+    assert -0.05 < r_dsmc / r_th - 1 < 0.0
+    n = 500 if dim == 2 else 1000
+    state = edmd.State.random(n, dim, packing_fraction=0.02, seed=3)
+    model = R.ConstantRoughness(beta)
+    rng = np.random.default_rng(1)
+    state.angular_velocities = rng.normal(size=state.angular_velocities.shape) * np.sqrt(
+        r_th / (model.shape_factor(dim) * 0.25)
+    )
+    omega = theory.enskog_collision_frequency(0.02, 1.0, dim=dim)
+    # noise that balances the smooth cooling at T = 1; the spins' losses make T_tr lower
+    noise = edmd.WhiteNoise((1 - eps**2) / dim * omega, 10 * omega)
+    sim = edmd.Simulation(state, restitution=eps, roughness=model, driving=noise)
+    sim.run(collisions=10 * n)
+    ratios = []
+    for _ in range(200):
+        sim.run(collisions=n // 4)
+        ratios.append(sim.rotational_temperature / sim.translational_temperature)
+    # 200 samples 0.5 collisions per particle apart: about 20 independent ones
+    r, r_err = np.mean(ratios), np.std(ratios) / np.sqrt(20)
+    assert abs(r - r_dsmc) < 0.03 * r_dsmc + 3 * r_err
+    assert theory.rough_white_noise_temperature_ratio(1.0, dim) == pytest.approx(1.0)
+
+
 def test_random_states_can_spin():
     plain = edmd.State.random(n=50, dim=3, packing_fraction=0.1, seed=4)
     st = edmd.State.random(

@@ -67,6 +67,7 @@ __all__ = [
     "rough_temperature_rates",
     "rough_hcs_temperature_ratio",
     "rough_hcs_cooling_rate_per_collision",
+    "rough_white_noise_temperature_ratio",
 ]
 
 
@@ -1005,6 +1006,22 @@ def rough_hcs_temperature_ratio(eps, beta, dim, q=None):
     a_tt, a_tr, a_rt, a_rr = (np.asarray(x) for x in rough_energy_coefficients(eps, beta, d, q))
     a2, a1, a0 = a_tr / d, a_rr / f - a_tt / d, -a_rt / f
     return _out((-a1 + np.sqrt(a1 * a1 - 4.0 * a2 * a0)) / (2.0 * a2))
+
+
+def rough_white_noise_temperature_ratio(beta, dim, q=None):
+    """r = T_rot/T_tr in the steady state of rough particles heated by white noise on their
+    velocities only (:class:`edmd.WhiteNoise`), Maxwellian approximation: the spins' balance
+    dT_rot/dc = (a_rt T_tr − a_rr T_rot)/f = 0 gives r = a_rt/a_rr, i.e.
+
+        r = q (1 + β)/(1 + 2q − β),
+
+    whatever ε and the noise strength (ε and the heating set T_tr only). 1 for β = 1
+    (equipartition), 0 for smooth particles. Derived from the coefficients of the block
+    comment above (the white-noise state of Santos, Kremer & dos Santos, Phys. Fluids 23,
+    030604 (2011), in the Maxwellian approximation). Dimensionless."""
+    d = _dim(dim)
+    b, k = _beta(beta), _inertia(q, d)
+    return _out(k * (1.0 + b) / (1.0 + 2.0 * k - b))
 
 
 def rough_hcs_cooling_rate_per_collision(eps, beta, dim, q=None):
