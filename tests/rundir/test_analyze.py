@@ -241,6 +241,34 @@ def test_the_theory_ratio_is_skipped_with_a_reason(tmp_path):
     assert "no theory ratio" in html
 
 
+def test_a_rough_run_heated_by_white_noise_has_the_steady_states_ratio(tmp_path):
+    from edmd.analysis import theory
+    from edmd.rundir import run as runner
+    from edmd.rundir.analyze import analyze_directory
+
+    out = str(tmp_path / "heated")
+    runner.run_directory(
+        {
+            "system": {"n": 400, "packing_fraction": 0.02, "seed": 2},
+            "model": {
+                "restitution": 0.8,
+                "roughness": {"kind": "constant", "beta": 0.5},
+                "driving": {"kind": "white_noise", "strength": 0.5, "rate": 20.0},
+            },
+            "run": {"collisions_per_particle": 40},
+            "record": {"thermo_every": 0.5, "snapshot_every": 10},
+        },
+        out,
+        quiet=True,
+    )
+    tt = analyze_directory(out)["two_temperatures"]
+    assert tt["ratio_theory"] == pytest.approx(theory.rough_white_noise_temperature_ratio(0.5, 2))
+    assert "white-noise steady state" in tt["theory"]
+    # N = 400, 20 collisions per particle: within 10 % (DSMC lies 1.4 % below the theory)
+    assert abs(tt["ratio_relative_deviation"]) < 0.1
+    assert "cooling_rate_per_collision" not in tt
+
+
 def test_a_rough_mixture_has_temperatures_per_species(tmp_path):
     from edmd.rundir.analyze import analyze_directory, report_directory
 

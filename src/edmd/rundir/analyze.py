@@ -22,7 +22,9 @@
                       particle, the ratio T_rot/T_tr over the second half against the
                       Maxwellian homogeneous-cooling value
                       (:func:`edmd.analysis.theory.rough_hcs_temperature_ratio`) when ε and β
-                      are constant, the box periodic and the particles alike; in a mixture
+                      are constant, the box periodic and the particles alike, or the
+                      white-noise steady state's (``rough_white_noise_temperature_ratio``)
+                      for a run heated by white noise; in a mixture
                       (at most 8 kinds of particles) both temperatures per species from the
                       trajectory frames of the second half.
 ``shear``             sheared runs (``boundary.shear_rate``), from ``shear.csv``: the shear
@@ -397,9 +399,26 @@ def _roughness_text(run: Run) -> str:
     return f", rough ({kind}: {', '.join(parts)}, q = {q:g})"
 
 
+def _white_noise(run: Run) -> bool:
+    """The run is heated by white noise alone, in a periodic box (its steady state is
+    homogeneous)."""
+    driving = run.driving if isinstance(run.driving, dict) else {}
+    return driving.get("driving") == "white_noise" and not run.walled and not run.sheared
+
+
 def _hcs_ratio_theory(run: Run) -> tuple[float | None, str]:
-    """(T_rot/T_tr of the homogeneous cooling state in the Maxwellian theory, or None; why
-    there is none, or else the theory's name)."""
+    """(T_rot/T_tr in the Maxwellian theory, or None; why there is none, or else the theory's
+    name): of the homogeneous cooling state, or of the white-noise steady state for a run
+    heated by white noise (a ratio that does not depend on ε or its model)."""
+    if _white_noise(run) and isinstance(run.roughness, ConstantRoughness) and run.monodisperse:
+        if run.roughness.beta <= -1.0:
+            return None, "no theory ratio: β = −1 is smooth (the spins never change)"
+        q = run.roughness.shape_factor(run.dim)
+        r = float(theory.rough_white_noise_temperature_ratio(run.roughness.beta, run.dim, q))
+        return r, (
+            "Maxwellian white-noise steady state (the spins' own balance), "
+            "edmd.analysis.theory.rough_white_noise_temperature_ratio"
+        )
     if run.model.get("model", "constant") != "constant":
         return None, (
             f"no theory ratio: it is for a constant ε, the run's restitution model is "
@@ -460,7 +479,7 @@ def _two_temperatures(run: Run, figs) -> dict:
         out["theory_reason"] = why
     else:
         out["ratio_relative_deviation"] = res.mean / r_th - 1.0
-        if sel.sum() >= 3:
+        if sel.sum() >= 3 and run.driving is None:
             # in the HCS both temperatures decay alike: the slope of ln T_tr against c
             out["cooling_rate_per_collision"] = float(-np.polyfit(c[sel], np.log(t_tr[sel]), 1)[0])
             out["cooling_rate_per_collision_theory"] = float(
