@@ -79,13 +79,6 @@ class TransportResult(Result):
         return ax
 
 
-def shear_components(stress: np.ndarray) -> np.ndarray:
-    """(samples, k) the components of the moments ``stress`` (samples, d, d) whose spread grows
-    as 2 V T η τ in an isotropic fluid: the off-diagonal ones and the traceless normal
-    combinations (module docstring; :func:`edmd.moments.traceless_components`)."""
-    return traceless_components(stress)
-
-
 def _spread(x: np.ndarray, lag: int) -> float:
     """⟨(x[s + lag] − x[s])²⟩ over all starts s and columns of x (samples, k)."""
     dx = x[lag:] - x[:-lag]
@@ -158,7 +151,7 @@ def transport_coefficients(
             f"fit_range {fit_range} must satisfy 0 < τ_lo < τ_hi <= half a block "
             f"({per_block // 2 * dt:g}) with at least one sample step ({dt:g}) between them"
         )
-    shear = shear_components(a)
+    shear = traceless_components(a)  # the module docstring's shear components
     fit_lags = np.unique(np.linspace(lo, hi, 12).round().astype(int))
     eta_scale = 1.0 / (2.0 * volume * temp * dt)
     lam_scale = eta_scale / temp

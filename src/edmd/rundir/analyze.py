@@ -410,16 +410,8 @@ def _hcs_ratio_theory(run: Run) -> tuple[float | None, str]:
     """(T_rot/T_tr in the Maxwellian theory, or None; why there is none, or else the theory's
     name): of the homogeneous cooling state, or of the white-noise steady state for a run
     heated by white noise (a ratio that does not depend on ε or its model)."""
-    if _white_noise(run) and isinstance(run.roughness, ConstantRoughness) and run.monodisperse:
-        if run.roughness.beta <= -1.0:
-            return None, "no theory ratio: β = −1 is smooth (the spins never change)"
-        q = run.roughness.shape_factor(run.dim)
-        r = float(theory.rough_white_noise_temperature_ratio(run.roughness.beta, run.dim, q))
-        return r, (
-            "Maxwellian white-noise steady state (the spins' own balance), "
-            "edmd.analysis.theory.rough_white_noise_temperature_ratio"
-        )
-    if run.model.get("model", "constant") != "constant":
+    noise = _white_noise(run)
+    if not noise and run.model.get("model", "constant") != "constant":
         return None, (
             f"no theory ratio: it is for a constant ε, the run's restitution model is "
             f"{run.model.get('model')!r}"
@@ -429,7 +421,7 @@ def _hcs_ratio_theory(run: Run) -> tuple[float | None, str]:
             "no theory ratio: it is for a constant tangential restitution β, the "
             f"run's roughness model is {type(run.roughness).__name__}"
         )
-    if run.walled or run.driving is not None or run.sheared:
+    if not noise and (run.walled or run.driving is not None or run.sheared):
         return None, (
             "no theory ratio: walls, driving or shear make the gas other than a homogeneous "
             "cooling state"
@@ -439,6 +431,12 @@ def _hcs_ratio_theory(run: Run) -> tuple[float | None, str]:
     if run.roughness.beta <= -1.0:
         return None, "no theory ratio: β = −1 is smooth (the spins never change)"
     q = run.roughness.shape_factor(run.dim)
+    if noise:
+        r = float(theory.rough_white_noise_temperature_ratio(run.roughness.beta, run.dim, q))
+        return r, (
+            "Maxwellian white-noise steady state (the spins' own balance), "
+            "edmd.analysis.theory.rough_white_noise_temperature_ratio"
+        )
     r = float(theory.rough_hcs_temperature_ratio(float(run.eps), run.roughness.beta, run.dim, q))
     return r, (
         "Maxwellian HCS theory (Huthmann & Zippelius 1997; Luding et al. 1998), "
