@@ -42,6 +42,7 @@ __all__ = [
     "enskog_thermal_conductivity",
     "enskog_self_diffusion",
     "hcs_viscosity_ratio",
+    "hcs_thermal_conductivity_ratio",
     "heat_flux_relaxation_rate_per_collision",
     "stress_relaxation_rate_per_collision",
     "SELF_DIFFUSION_SONINE",
@@ -555,58 +556,119 @@ def hcs_self_diffusion(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, *, dim
     )
 
 
-def stress_relaxation_rate_per_collision(eps, dim):
+def _per_collision(rate_per_maxwellian_collision, a2):
+    """A rate per Maxwellian collision (the ν_0 units of Chapman–Enskog theory) per collision of
+    the state whose fourth cumulant is a2: its collision frequency is ω_M (1 − a2/16)
+    (VALIDATION.md §3, the same factor as in :func:`haff_cooling_rate_per_collision`)."""
+    return rate_per_maxwellian_collision / (1.0 - a2 / 16.0)
+
+
+def stress_relaxation_rate_per_collision(eps, dim, a2=0.0):
     """ν_η per collision per particle (c = 2C/N): the rate at which collisions relax the shear
-    stress of a dilute gas of smooth inelastic disks or spheres (Maxwellian, first Sonine):
+    stress of a dilute gas of smooth inelastic disks or spheres (first Sonine):
 
-    ν_η = (3/(d (d + 2))) (1 − ε + 2d/3) (1 + ε),
+    ν_η = (3/(d (d + 2))) (1 − ε + 2d/3) (1 + ε) (1 − a2/32) / (1 − a2/16),
 
-    i.e. ν_η* ν_0/ω with ν_η* = (3/(4d)) (1 − ε + 2d/3)(1 + ε) in the units ν_0 = p/η_0 of
-    Brey, Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998) (3D: (3 − ε)(1 + ε)/4) and of
-    Garzó & Dufty, Phys. Rev. E 59, 5895 (1999) for d dimensions, and ν_0/ω = 4/(d + 2) (η_0
-    the first-approximation viscosity, ω the collision frequency). 0.8 for elastic spheres,
-    1 for elastic disks. tests/analysis/test_hcs_viscosity.py checks it against the collision
-    rule averaged over a sheared Gaussian and against its linear response. Dimensionless."""
+    i.e. ν_η* ν_0/ω with ν_η* = (3/(4d)) (1 − ε + 2d/3)(1 + ε)(1 − a2/32) in the units ν_0 =
+    p/η_0 of Brey, Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998) (3D: (3 − ε)(1 + ε)/4)
+    and of Garzó & Dufty, Phys. Rev. E 59, 5895 (1999) for d dimensions, ν_0/ω_M = 4/(d + 2)
+    (η_0 the first-approximation viscosity, ω_M the Maxwellian collision frequency) and
+    ω = ω_M (1 − a2/16) the collision frequency of the state whose fourth cumulant is a2 (the
+    operator is linearised about f_M (1 + a2 S_2)). 0.8 for elastic spheres, 1 for elastic
+    disks. tests/analysis/test_hcs_viscosity.py checks it against the collision rule averaged
+    over a sheared Gaussian and against its linear response, the a2 term included (both
+    dimensions). Dimensionless."""
     d = _dim(dim)
     e = _eps(eps)
-    return _out(3.0 / (d * (d + 2)) * (1.0 - e + 2.0 * d / 3.0) * (1.0 + e))
+    b2 = _arr(a2, "Sonine coefficient a2")
+    rate = 3.0 / (d * (d + 2)) * (1.0 - e + 2.0 * d / 3.0) * (1.0 + e) * (1.0 - b2 / 32.0)
+    return _out(_per_collision(rate, b2))
 
 
-def heat_flux_relaxation_rate_per_collision(eps, dim):
+def heat_flux_relaxation_rate_per_collision(eps, dim, a2=0.0):
     """ν_κ per collision per particle (c = 2C/N): the rate at which collisions relax the heat
-    flux of a dilute gas of smooth inelastic disks or spheres (Maxwellian, first Sonine):
+    flux of a dilute gas of smooth inelastic disks or spheres (first Sonine):
 
-    ν_κ = (4/(d + 2)) ((1 + ε)/d) ((d − 1)/2 + (3/16)(d + 8)(1 − ε)),
+    ν_κ = (4/(d + 2)) ((1 + ε)/d) [(d − 1)/2 + (3/16)(d + 8)(1 − ε)
+          + (4 + 5d − 3(4 − d) ε) a2/512] / (1 − a2/16),
 
-    ν_κ* ν_0/ω with ν_κ* of Brey, Dufty, Kim & Santos (1998) in d dimensions (a2 = 0):
-    ν_κ* = (d − 1)/d for the elastic gas, where λ₀/η₀ = d(d + 2)/(2(d − 1)), so ν_κ = 8/15 for
-    elastic spheres and 1/2 for elastic disks. tests/analysis/
-    test_hcs_viscosity.py checks it against the collision rule's linear response. (The
-    cooling gas's conductivity, p/(ν_κ − 2ζ) times a2 terms in the first Sonine
-    approximation, is not here: DSMC's heat-flux Green–Kubo integral lies 4–8 % below the
-    Maxwellian value at ε = 0.6–0.8, the size of the a2 terms; README.) Dimensionless."""
+    ν_κ* ν_0/ω as in :func:`stress_relaxation_rate_per_collision`, ν_κ* of Brey, Dufty, Kim &
+    Santos (1998) and Garzó & Dufty (1999) (3D: ((1 + ε)/3)(1 + 33(1 − ε)/16 + (19 − 3ε)
+    a2/512)). ν_κ* = (d − 1)/d for the elastic gas, where λ₀/η₀ = d(d + 2)/(2(d − 1)), so
+    ν_κ = 8/15 for elastic spheres and 1/2 for elastic disks. tests/analysis/
+    test_hcs_viscosity.py checks it, the a2 term in 2D and 3D included, against the collision
+    rule's linear response. Dimensionless."""
     d = _dim(dim)
     e = _eps(eps)
-    return _out(4.0 / (d + 2) * (1.0 + e) / d * (0.5 * (d - 1) + 3.0 / 16.0 * (d + 8) * (1.0 - e)))
+    b2 = _arr(a2, "Sonine coefficient a2")
+    bracket = (
+        0.5 * (d - 1)
+        + 3.0 / 16.0 * (d + 8) * (1.0 - e)
+        + (4.0 + 5.0 * d - 3.0 * (4 - d) * e) * b2 / 512.0
+    )
+    return _out(_per_collision(4.0 / (d + 2) * (1.0 + e) / d * bracket, b2))
 
 
-def hcs_viscosity_ratio(eps, dim):
+def hcs_viscosity_ratio(eps, dim, a2=0.0):
     """η_HCS/η_elastic: the shear viscosity of the dilute homogeneous cooling state over that
-    of the elastic gas at the same density and temperature, Maxwellian (a2 = 0):
+    of the elastic gas at the same density and temperature, in the first Sonine approximation
+    (a2 = 0, the default, is its Maxwellian form):
 
-    ν_η(1)/(ν_η(ε) − ζ/2),   ν_η = :func:`stress_relaxation_rate_per_collision`,
-    ζ = (1 − ε²)/d = :func:`haff_cooling_rate_per_collision`,
+    ν_η(1)/(ν_η(ε, a2) − ζ(ε, a2)/2),   ν_η = :func:`stress_relaxation_rate_per_collision`,
+    ζ = :func:`haff_cooling_rate_per_collision` ((1 − ε²)(1 + 3a2/16)/d per Maxwellian collision),
 
-    the Chapman–Enskog η = p/(ν_η − ζ/2) of Brey, Dufty, Kim & Santos (1998) (the stress
-    relaxes while the temperature it is measured against falls). 1.093 for spheres at
-    ε = 0.8. :func:`edmd.analysis.transport.green_kubo` measures it with ``decay`` = ζ/2.
+    both rates per Maxwellian collision: the Chapman–Enskog η = p/(ν_η − ζ/2) of Brey, Dufty,
+    Kim & Santos (1998) (the stress relaxes while the temperature it is measured against
+    falls). 1.093 for spheres at ε = 0.8 (Maxwellian). :func:`edmd.analysis.transport.
+    green_kubo` with ``decay`` = ζ/2 measures N ∫ C dc = η ω/p in collisions per particle,
+    which is this ratio times (1 − a2/16) (the collision frequency) times its elastic value.
     Dimensionless."""
     d = _dim(dim)
     e = _eps(eps)
-    nu = np.asarray(stress_relaxation_rate_per_collision(e, d))
+    b2 = _arr(a2, "Sonine coefficient a2")
+    per_maxwellian = 1.0 - b2 / 16.0
+    nu = np.asarray(stress_relaxation_rate_per_collision(e, d, b2)) * per_maxwellian
     nu_elastic = float(stress_relaxation_rate_per_collision(1.0, d))
-    zeta = np.asarray(haff_cooling_rate_per_collision(e, d))
+    zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
     return _out(nu_elastic / (nu - 0.5 * zeta))
+
+
+def hcs_thermal_conductivity_ratio(eps, dim, a2=0.0):
+    """κ_HCS/κ_elastic: the thermal conductivity of the dilute homogeneous cooling state over
+    that of the elastic gas at the same density and temperature, in the first Sonine
+    approximation (a2 = 0 is its Maxwellian form):
+
+    (1 + 2 a2) ν_κ(1)/(ν_κ(ε, a2) − 2 ζ(ε, a2)),
+    ν_κ = :func:`heat_flux_relaxation_rate_per_collision`,
+
+    both rates per Maxwellian collision; 3D: the κ* = (2/3)(1 + 2a2)/(ν_κ* − 2ζ*) of Brey,
+    Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998) and Garzó & Dufty (1999) (whose c* is
+    2 a2). The d-dimensional form follows from the same projection: (1 + 2 a2) is
+    ∫ S·A dV over its elastic value, 4⟨c⁴⟩/(d(d + 2)) − 1/2 per ⟨c²⟩ = d/2 with ⟨c⁴⟩ =
+    d(d + 2)(1 + a2)/4, and the 2ζ is the temperature dependence of the first-order solution
+    (T^(−1 − d/2) at fixed velocity, its argument V/v_0(T), and ∇T's own decay at 3ζ/2).
+    1.218 for spheres at ε = 0.8 and 1.515 at ε = 0.6 (Maxwellian); 1.178 and 1.573 with
+    DSMC's a2 (:func:`sonine_a2_dsmc`). The Green–Kubo integral of the heat flux in
+    collisions per particle (:func:`edmd.analysis.transport.green_kubo` with ``decay`` =
+    −ζ/2, the weight e^(+ζτ/2), and a max_lag of 16 or more: the weighted correlation decays
+    at only ν_κ − 2ζ ≈ 0.35 per collision at ε = 0.6) is this ratio times (1 − a2/16) times
+    its elastic value. DSMC's integral of the heat flux's own correlation lies below it:
+    3D 2.7 % at ε = 0.8 and 4.5 % at ε = 0.6, 2D 11 % and 4 % (tests/analysis/
+    test_hcs_viscosity.py). That is the direction the literature reports: the first Sonine
+    approximation overestimates the cooling gas's conductivity, by much for ε ≲ 0.7
+    (Brey, Ruiz-Montero, Maynar & García de Soria, J. Phys.: Condens. Matter 17, S2489
+    (2005), by Green–Kubo; Montanero, Santos & Garzó, Physica A 376, 75 (2007),
+    arXiv:cond-mat/0604078, by an independent method). Beyond the Maxwellian gas the
+    self-correlation is not exactly the Chapman–Enskog response either (the flux's
+    conjugate involves the cooling state's own distribution). Dimensionless."""
+    d = _dim(dim)
+    e = _eps(eps)
+    b2 = _arr(a2, "Sonine coefficient a2")
+    per_maxwellian = 1.0 - b2 / 16.0
+    nu = np.asarray(heat_flux_relaxation_rate_per_collision(e, d, b2)) * per_maxwellian
+    nu_elastic = float(heat_flux_relaxation_rate_per_collision(1.0, d))
+    zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
+    return _out((1.0 + 2.0 * b2) * nu_elastic / (nu - 2.0 * zeta))
 
 
 def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):

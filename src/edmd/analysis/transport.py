@@ -236,7 +236,11 @@ def green_kubo(flux, step: float, *, max_lag: float, decay: float = 0.0, blocks:
     4638 (1998)); with ``decay`` = ζ/2 the integral is N⁻¹/(ν − ζ/2) for a Maxwellian gas, the
     plain integral of the elastic gas's N⁻¹/ν. (It is the real-time Green–Kubo integral at
     the starting temperature, rewritten in s.) :func:`edmd.analysis.theory.hcs_viscosity_ratio`
-    is the prediction."""
+    is the prediction. The heat flux in units of T^(3/2) (:func:`edmd.moments.
+    kinetic_heat_flux`) takes ``decay`` = −ζ/2 (the conductivity is ∝ 1/(ν_κ − 2ζ) while the
+    flux decays at ν_κ − 3ζ/2; :func:`edmd.analysis.theory.hcs_thermal_conductivity_ratio`)
+    and a ``max_lag`` of 16 collisions per particle or more: its weighted correlation decays
+    slowly."""
     x = np.asarray(flux, dtype=float)
     if x.ndim == 2:
         x = x[None]
