@@ -31,7 +31,7 @@ import numpy as np
 
 from .errors import InvalidParameterError
 from .io import thermo as _thermo
-from .moments import kinetic_temperature, sonine_a2, species_of
+from .moments import kinetic_temperature, sonine_a2, species_of, traceless_components
 from .state import per_particle_to_collisions
 
 __all__ = [
@@ -47,6 +47,7 @@ __all__ = [
     "PositionSampler",
     "SubBoxCounter",
     "HelfandLog",
+    "FluxLog",
     "ShearLog",
     "KineticLog",
     "VirialLog",
@@ -411,7 +412,8 @@ class Observer:
     the trigger's next absolute ``(collisions, time)``, and ``obs(sim)`` notes ``sim.time`` and
     ``sim.collisions``, calls :meth:`record` and advances the trigger. Subclasses implement
     ``record(sim)``; it must only read from the simulation (``sim.velocities``, ``sim.state``,
-    ``sim.positions_now()``, counters), never write to it.
+    ``sim.positions_now()``, counters), never write to it. (:class:`FluxLog` is the one
+    exception: it restarts the Helfand integrals, which it then owns, at each sample.)
 
     ``times`` (float64) and ``collision_counts`` (int64) hold the instants of all samples.
     """
@@ -898,6 +900,91 @@ class HelfandLog(Observer):
     @property
     def temperatures(self) -> np.ndarray:
         return np.array(self._temperature, np.float64)
+
+
+class FluxLog(Observer):
+    """The total (kinetic and collisional) shear stress and heat flux averaged over each
+    interval between samples, in units of the temperature: the Green–Kubo input for the
+    transport coefficients of a freely cooling gas at any density (the simulation must be
+    built with ``transport=True``). Sample on a collision trigger, ``Every(collisions=k)``
+    with k about N/20 (a tenth of a collision per particle; the integral does not depend on
+    it, the correlation's resolution does).
+
+    Over an interval of length Δt ending at a sample, with A and B the Einstein–Helfand
+    moments (:attr:`edmd.Simulation.helfand`) accumulated over it and T_0, T_1 the
+    temperatures at its ends,
+
+    ``stress`` (samples, k): the shear components (:func:`edmd.moments.traceless_components`)
+    of ΔA/(Δt N T), T = √(T_0 T_1) — the same units as :func:`edmd.moments.kinetic_shear_stress`,
+    to which its kinetic part reduces;
+    ``heat`` (samples, d): ΔB/(Δt N T^(3/2)) × √m̄, as :func:`edmd.moments.kinetic_heat_flux`;
+    ``step``: the mean collisions per particle between samples (c = 2C/N), the ``step`` of
+    :func:`edmd.analysis.transport.green_kubo`.
+
+    N ∫ C dc of the stress, weighted by e^(−ζτ/2), is then η ω/(n T) of the cooling state
+    (ω the collision frequency per particle, n the number density), and that of the heat
+    flux, weighted by e^(+ζτ/2), κ m ω/(n T) (README). The first interval starts where the
+    log is attached, and the log restarts the integrals at every sample
+    (:meth:`edmd.Simulation.restart_helfand`), so that a long cooling run keeps their
+    precision: it cannot share a run with a
+    :class:`HelfandLog`. A sample with no collision since the last one (the trigger's own
+    start) adds no row, so ``times`` may hold one instant more than ``stress``: the start
+    of the first interval."""
+
+    def __init__(self, trigger: Trigger):
+        super().__init__(trigger)
+        self._stress: list[np.ndarray] = []
+        self._heat: list[np.ndarray] = []
+        self._last: tuple[float, float, int] | None = None
+        self._steps: list[float] = []
+        self._mass = 1.0
+        self.n = 0
+
+    def _restart(self, sim) -> None:
+        if any(isinstance(o, HelfandLog) for o in getattr(sim, "observers", [])):
+            raise InvalidParameterError(
+                "a FluxLog restarts the Helfand integrals at each sample, which a HelfandLog "
+                "on the same run reads as its whole history; attach one or the other"
+            )
+        sim.restart_helfand()
+        self._last = (sim.time, sim.translational_temperature, sim.collisions)
+
+    def next_trigger(self, sim):
+        if self._last is None:
+            self.n = sim.n
+            self._mass = float(np.mean(sim.state.masses))
+            self._restart(sim)
+        return super().next_trigger(sim)
+
+    def record(self, sim):
+        t0, temp0, colls0 = self._last
+        h = sim.helfand
+        temp1 = sim.translational_temperature
+        dt = sim.time - t0
+        if sim.collisions == colls0:
+            # a sample where the last one was (the trigger's start): nothing to average over
+            self._restart(sim)
+            return
+        temperature = math.sqrt(temp0 * temp1)
+        self._stress.append(traceless_components(h.stress[None])[0] / (dt * self.n * temperature))
+        # in steps: T^(3/2) of a long-cooled gas underflows where ΔB/Δt/T does not
+        self._heat.append(
+            h.heat * math.sqrt(self._mass) / (dt * self.n) / temperature / math.sqrt(temperature)
+        )
+        self._steps.append(2.0 * (sim.collisions - colls0) / self.n)
+        self._restart(sim)
+
+    @property
+    def stress(self) -> np.ndarray:
+        return np.array(self._stress, np.float64)
+
+    @property
+    def heat(self) -> np.ndarray:
+        return np.array(self._heat, np.float64)
+
+    @property
+    def step(self) -> float:
+        return float(np.mean(self._steps)) if self._steps else math.nan
 
 
 class ShearLog(Observer):

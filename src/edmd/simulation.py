@@ -45,20 +45,21 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 10: the Lees–Edwards shear (``shear``: rate, work, collisional transfer); version 9:
+#: version 11: the total momentum the run keeps (the last three reals); version 10: the
+#: Lees–Edwards shear (``shear``: rate, work, collisional transfer); version 9:
 #: the wall parameters have 4 columns (the sinusoidal wall's ε_w, A, ω, φ); the
 #: spins and the lowered roughness model; the Einstein–Helfand integrals (``flux``); version
 #: 8 added the gravity, version 7 the driving (``Drive``, the kick clocks), version 6 the walls
 #: and the random stream
-CHECKPOINT_VERSION = 10
+CHECKPOINT_VERSION = 11
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
 #: walls, version 6 no driving, version 7 no gravity, version 8 two wall parameters, no
-#: roughness and no transport integrals, version 9 no shear)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9, 10)
+#: roughness and no transport integrals, version 9 no shear, version 10 no kept momentum)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -165,6 +166,17 @@ def _from_v9(data) -> None:
     """Turn a version-9 (or converted older) checkpoint into version 10: no shear."""
     if "shear" not in data:
         data["shear"] = np.zeros(3, np.float64)
+
+
+def _from_v10(data, meta) -> None:
+    """Turn a version-10 (or converted older) checkpoint into version 11: the run keeps the
+    total momentum it has now (the three last reals)."""
+    fs = np.asarray(data["fs"], np.float64)
+    if fs.shape[0] == len(_E.REALS) - 3:
+        P = np.asarray(data["P"], np.float64)
+        momentum = np.asarray(data["mass"], np.float64) @ P[:, _L.V : _L.V + 3]
+        data["fs"] = np.concatenate([fs, momentum])
+        meta["scalars"] = {"fs": list(_E.REALS), "ist": list(_E.COUNTS)}
 
 
 def _shear_rate(rate, dim, boundaries, gravity, driving, scheme) -> float:
@@ -539,6 +551,12 @@ class Simulation:
         fs[_E.ENERGY] = state.kinetic_energy + self._rotational_energy_of(a)
         fs[_E.MASS] = state.masses.sum()
         fs[_E.DMIN] = state.diameters.min()
+        # the momentum the run keeps: the start's, or zero where that is round-off (a gas set
+        # at rest as a whole, as State.random does, within 1e-12 of its thermal momentum)
+        momentum = state.masses @ state.velocities
+        thermal = math.sqrt(2.0 * state.kinetic_energy * fs[_E.MASS])
+        if np.linalg.norm(momentum) > 1e-12 * thermal:
+            fs[_E.MOMENTUM : _E.MOMENTUM + dim] = momentum
         if self.transport:
             _transport.start(a["flux"], state.velocities, state.masses, 0.0)
         self._attach(a)
@@ -905,6 +923,21 @@ class Simulation:
         )
         return HelfandMoments(now, stress, heat)
 
+    def restart_helfand(self) -> None:
+        """Start the Einstein–Helfand integrals (:attr:`helfand`) afresh at the current time.
+
+        A freely cooling run needs it: its fluxes fall with the temperature, so after a few
+        hundred collisions per particle the increments of integrals kept since the start are
+        lost in their round-off. :class:`edmd.observe.FluxLog` calls it at each sample. The
+        trajectory is untouched."""
+        if not self.transport:
+            raise InvalidParameterError(
+                "this Simulation does not track transport: build it with transport=True"
+            )
+        a = self._a
+        velocities = a["P"][:, _L.V : _L.V + self.dim] / a["fs"][_E.SCALE]
+        _transport.start(a["flux"], velocities, a["mass"], self.time)
+
     def _per_wall(self, name, dtype) -> np.ndarray:
         """A wall array as (d, 2): [axis, 0 lower / 1 upper wall]; zeros on periodic axes."""
         a = self._a[name]
@@ -1169,6 +1202,8 @@ class Simulation:
             _from_v8(data)
         if meta["version"] in (2, 3, 4, 5, 6, 7, 8, 9):
             _from_v9(data)
+        if meta["version"] in (2, 3, 4, 5, 6, 7, 8, 9, 10):
+            _from_v10(data, meta)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):

@@ -247,9 +247,12 @@ def test_version_9_checkpoints_load_as_unsheared(tmp_path):
     with np.load(tmp_path / "c.npz") as z:
         data = {k: z[k] for k in z.files}
     meta = json.loads(bytes(data["meta"]).decode())
-    assert meta["version"] == 10
+    assert meta["version"] == 11
     meta["version"] = 9
     del meta["shear_rate"], data["shear"]
+    # nor the kept momentum (format 11)
+    data["fs"] = data["fs"][:-3]
+    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
     data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
     np.savez(tmp_path / "v9.npz", **data)
     resumed = edmd.Simulation.load(tmp_path / "v9.npz")

@@ -243,10 +243,12 @@ def test_version_8_checkpoints_still_load(tmp_path):
     with np.load(tmp_path / "c.npz") as z:
         data = {k: z[k] for k in z.files}
     meta = json.loads(bytes(data["meta"]).decode())
-    assert meta["version"] == 10 and data["wall_params"].shape == (4, 4)
+    assert meta["version"] == 11 and data["wall_params"].shape == (4, 4)
     meta["version"] = 8
     data["wall_params"] = data["wall_params"][:, :2]
     del data["shear"]  # format 10's; a version-8 file has no shear
+    data["fs"] = data["fs"][:-3]  # nor format 11's kept momentum
+    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
     data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
     np.savez(tmp_path / "v8.npz", **data)
     resumed = edmd.Simulation.load(tmp_path / "v8.npz").run(collisions=2000)

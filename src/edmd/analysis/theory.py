@@ -43,6 +43,8 @@ __all__ = [
     "enskog_self_diffusion",
     "hcs_viscosity_ratio",
     "hcs_thermal_conductivity_ratio",
+    "enskog_hcs_shear_viscosity",
+    "enskog_hcs_thermal_conductivity",
     "heat_flux_relaxation_rate_per_collision",
     "stress_relaxation_rate_per_collision",
     "SELF_DIFFUSION_SONINE",
@@ -669,6 +671,89 @@ def hcs_thermal_conductivity_ratio(eps, dim, a2=0.0):
     nu_elastic = float(heat_flux_relaxation_rate_per_collision(1.0, d))
     zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
     return _out((1.0 + 2.0 * b2) * nu_elastic / (nu - 2.0 * zeta))
+
+
+def _garzo_dufty(eps, eta, a2):
+    """The reduced Navier–Stokes coefficients of the dense cooling state of smooth inelastic
+    hard spheres, Garzó & Dufty, Phys. Rev. E 59, 5895 (1999), first Sonine: (η*, κ*, p*), η
+    in units of η_0 = (5/16) √(m T/π)/σ², κ of κ_0 = (15/4) η_0/m, p of n T. Their c* is 2 a2
+    (they use van Noije & Ernst's). At ε = 1 they are Chapman & Cowling's Enskog values
+    without the higher-Sonine factors (0.8 y and 0.6112 y² χ beside (1/χ)(1 + 0.4 y χ)²; 1.2 y
+    and 0.4074 y² χ beside (1/χ)(1 + 0.6 y χ)², y = 4η); at zero density :func:`
+    hcs_viscosity_ratio` and :func:`hcs_thermal_conductivity_ratio` (both tested)."""
+    e = _eps(eps)
+    phi = _eta(eta)
+    c = 2.0 * _arr(a2, "Sonine coefficient a2")
+    chi = np.asarray(contact_value(phi, 3))
+    zeta = 5.0 / 12.0 * chi * (1.0 - e**2) * (1.0 + 3.0 * c / 32.0)
+    pressure = 1.0 + 2.0 * (1.0 + e) * phi * chi
+    nu_eta = chi * (1.0 - 0.25 * (1.0 - e) ** 2) * (1.0 - c / 64.0)
+    bulk = 128.0 / (5.0 * math.pi) * phi**2 * chi * (1.0 + e) * (1.0 - c / 32.0)
+    eta_kinetic = (1.0 - 0.4 * (1.0 + e) * (1.0 - 3.0 * e) * phi * chi) / (nu_eta - 0.5 * zeta)
+    viscosity = eta_kinetic * (1.0 + 0.8 * phi * chi * (1.0 + e)) + 0.6 * bulk
+    nu_kappa = (
+        chi / 3.0 * (1.0 + e) * (1.0 + 33.0 / 16.0 * (1.0 - e) + (19.0 - 3.0 * e) * c / 1024.0)
+    )
+    kappa_kinetic = (
+        2.0
+        / 3.0
+        * (
+            1.0
+            + 0.5 * (1.0 + pressure) * c
+            + 0.6
+            * phi
+            * chi
+            * (1.0 + e) ** 2
+            * (2.0 * e - 1.0 + (0.5 * (1.0 + e) - 5.0 / (3.0 * (1.0 + e))) * c)
+        )
+        / (nu_kappa - 2.0 * zeta)
+    )
+    conductivity = kappa_kinetic * (1.0 + 1.2 * phi * chi * (1.0 + e)) + (
+        256.0 / 25.0 * phi**2 / math.pi * chi * (1.0 + e) * (1.0 + 7.0 * c / 32.0)
+    )
+    return viscosity, conductivity, pressure
+
+
+def enskog_hcs_shear_viscosity(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, a2=0.0):
+    """Shear viscosity of the homogeneous cooling state of smooth inelastic hard spheres at
+    packing fraction η and temperature T, Enskog theory in the first Sonine approximation
+    (Garzó & Dufty, Phys. Rev. E 59, 5895 (1999)), 3D only, k_B = 1, units √(m T)/σ²:
+
+    η = η_0 [η_k* (1 + (4/5) φ χ (1 + ε)) + (3/5) γ*],  η_0 = (5/16) √(m T/π)/σ²,
+    η_k* = (1 − (2/5)(1 + ε)(1 − 3ε) φ χ)/(ν_η* − ζ*/2),  γ* = (128/(5π)) φ² χ (1 + ε)(1 − a2/16),
+
+    ν_η* = χ (1 − (1 − ε)²/4)(1 − a2/32), ζ* = (5/12) χ (1 − ε²)(1 + 3a2/16), φ = η, χ =
+    :func:`contact_value`. At ε = 1 it is :func:`enskog_shear_viscosity` without its
+    higher-Sonine 1.016; at η → 0 it is :func:`hcs_viscosity_ratio` times η_0 (tests/analysis/
+    test_hcs_viscosity.py). The engine measures the ratio to the elastic gas at the same
+    density: :class:`edmd.observe.FluxLog` and :func:`edmd.analysis.transport.green_kubo`
+    (README). a2 = 0 is the Maxwellian form; Garzó & Dufty use van Noije & Ernst's
+    (:func:`sonine_a2_van_noije_ernst`)."""
+    viscosity, _, _ = _garzo_dufty(eps, eta, a2)
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    s = _positive(diameter, "diameter")
+    return _out(viscosity * 5.0 / 16.0 * np.sqrt(m * t / math.pi) / s**2)
+
+
+def enskog_hcs_thermal_conductivity(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, a2=0.0):
+    """Thermal conductivity κ of the homogeneous cooling state of smooth inelastic hard spheres,
+    Enskog theory in the first Sonine approximation (Garzó & Dufty 1999), 3D only, k_B = 1,
+    units √(T/m)/σ² (the heat flux is −κ ∇T − μ ∇n; μ is not here):
+
+    κ = κ_0 [κ_k* (1 + (6/5) φ χ (1 + ε)) + (256/25)(φ²/π) χ (1 + ε)(1 + 7a2/16)],
+    κ_k* = (2/3)[1 + (1 + p*) a2 + (3/5) φ χ (1 + ε)² (2ε − 1 + ((1 + ε)/2 − 5/(3(1 + ε))) 2a2)]
+           / (ν_κ* − 2ζ*),
+
+    κ_0 = (15/4) η_0/m, p* = 1 + 2(1 + ε) φ χ, ν_κ* = (χ/3)(1 + ε)(1 + 33(1 − ε)/16 + (19 − 3ε)
+    a2/512), ζ* as in :func:`enskog_hcs_shear_viscosity`. At ε = 1 it is
+    :func:`enskog_thermal_conductivity` without its 1.025; at η → 0, :func:`
+    hcs_thermal_conductivity_ratio` times κ_0 (tested)."""
+    _, conductivity, _ = _garzo_dufty(eps, eta, a2)
+    t = _positive(temperature, "temperature")
+    m = _positive(mass, "mass")
+    s = _positive(diameter, "diameter")
+    return _out(conductivity * 75.0 / 64.0 * np.sqrt(t / (math.pi * m)) / s**2)
 
 
 def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):

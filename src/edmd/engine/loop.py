@@ -30,6 +30,7 @@ from .state import (
     EVENTS,
     IDLE,
     MASS,
+    MOMENTUM,
     REBASES,
     RESCALES,
     SCALE,
@@ -175,7 +176,66 @@ def rescale(target_temperature, par, dim, sc, q):
     fs[SCALE] *= f
     # the energy sum holds the spins' energy too, as collisions take their losses from both
     fs[ENERGY] = 0.5 * e2 * f * f + 0.5 * rot
+    for k in range(3):
+        fs[MOMENTUM + k] = 0.0  # the centre of mass is at rest now
     sc.ist[RESCALES] += 1
+
+
+@kernel(inline="always")
+def energy_sum(par, dim, q):
+    """Σ ½ m |v|² + Σ ½ q m (σ/2)² |ω|² over all particles, engine units: the sum that the
+    collisions decrement by what they dissipate (``fs[ENERGY]``)."""
+    P, mass, spin = par.P, par.mass, par.spin
+    e2 = 0.0
+    for i in range(P.shape[0]):
+        for k in range(dim):
+            e2 += mass[i] * P[i, V + k] * P[i, V + k]
+    rot = 0.0
+    for i in range(spin.shape[0]):
+        w2 = 0.0
+        for k in range(3):
+            w2 += spin[i, k] * spin[i, k]
+        rot += q * mass[i] * (0.5 * P[i, D]) ** 2 * w2
+    return 0.5 * (e2 + rot)
+
+
+@kernel(inline="always")
+def keep_momentum(par, grid, model, sc, dim):
+    """Remove the round-off of the total momentum, where only collisions change velocities.
+
+    Each collision conserves momentum only to round-off, so the total drifts by about 10⁻¹⁶
+    of the thermal momentum per collision, and a gas that cools by many decades without
+    rescaling (its centre of mass does not cool) ends up drifting as a whole: at ε = 0.8 its
+    centre-of-mass speed reached the thermal speed after 600 collisions per particle, the
+    particles then crossed cells instead of colliding and the run stopped as idle. The drift
+    from the momentum the run keeps (``fs[MOMENTUM]``: the start's, zero after a rescaling) is
+    removed once it exceeds 10⁻¹⁰ of the thermal momentum (never in a run that keeps its
+    temperature, so those runs are untouched). Walls, gravity, driving and shear change the
+    momentum on purpose: there nothing is done. Call with all particles synchronised."""
+    if grid.g_norm > 0.0 or grid.walls.kind.shape[0] > 0 or grid.jump != 0.0:
+        return
+    if model.drive.params[0] != 0.0:
+        return
+    P, mass, fs = par.P, par.mass, sc.fs
+    n = P.shape[0]
+    drift2 = 0.0
+    for k in range(dim):
+        p = 0.0
+        for i in range(n):
+            p += mass[i] * P[i, V + k]
+        u = (p - fs[MOMENTUM + k]) / fs[MASS]
+        drift2 += u * u
+    thermal2 = 2.0 * max(fs[ENERGY], 0.0) / fs[MASS]
+    if drift2 <= 1e-20 * thermal2:
+        return
+    # (no arrays are allocated in the loop: the drift is summed again per axis)
+    for k in range(dim):
+        p = 0.0
+        for i in range(n):
+            p += mass[i] * P[i, V + k]
+        u = (p - fs[MOMENTUM + k]) / fs[MASS]
+        for i in range(n):
+            P[i, V + k] -= u
 
 
 @kernel(error_model="numpy")
@@ -256,6 +316,11 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
                 continue
             if rebase_every > 0 and nc % rebase_every == 0:
                 rebase(te, par, grid, cal, sc, ev)
+                # the running sum of the energy keeps the absolute round-off of its start, so
+                # a gas left to cool by many decades without rescaling would read it as zero
+                # (and every collision as a burst of inelastic collapse): re-add it here
+                sc.fs[ENERGY] = energy_sum(par, dim, model.roughness[2])
+                keep_momentum(par, grid, model, sc, dim)
                 te = 0.0
             if lim.resort_every > 0 and nc % lim.resort_every == 0:
                 # the driver re-sorts the storage (engine.storage) after the re-prediction

@@ -63,7 +63,14 @@ def find_overlap(r, diam, box, rel_tol):
     dmax = 0.0
     for i in range(n):
         dmax = max(dmax, diam[i])
-    ncell, _ = grid_shape(box, dmax)  # the engine's cell grid rule
+    volume = 1.0
+    for k in range(dim):
+        volume *= box[k]
+    # cells no narrower than the widest particle (the 3^d neighbourhood finds every overlap)
+    # and no more of them than particles: a very dilute box would otherwise ask for a grid
+    # of its volume in diameters (10⁹ cells for 300 spheres at η = 10⁻⁷). The placement does
+    # not depend on the grid, only on the random points and the exact overlap test.
+    ncell, _ = grid_shape(box, max(dmax, (volume / max(n, 1)) ** (1.0 / dim)))
     small = False
     for k in range(dim):
         if ncell[k] < 3:
@@ -117,7 +124,14 @@ def random_sequential_addition(diam, box, seed, max_attempts):
     dmax = 0.0
     for i in range(n):
         dmax = max(dmax, diam[i])
-    ncell, _ = grid_shape(box, dmax)  # the engine's cell grid rule
+    volume = 1.0
+    for k in range(dim):
+        volume *= box[k]
+    # cells no narrower than the widest particle (the 3^d neighbourhood finds every overlap)
+    # and no more of them than particles: a very dilute box would otherwise ask for a grid
+    # of its volume in diameters (10⁹ cells for 300 spheres at η = 10⁻⁷). The placement does
+    # not depend on the grid, only on the random points and the exact overlap test.
+    ncell, _ = grid_shape(box, max(dmax, (volume / max(n, 1)) ** (1.0 / dim)))
     total = 1
     for k in range(dim):
         total *= ncell[k]

@@ -39,7 +39,22 @@ from .queue import QOFF, buckets_for
 from .transport import LENGTH as FLUX_LENGTH
 from .wall_kinds import KIND_SINUSOIDAL, N_WALL_PARAMS
 
-REALS = ("t_now", "base", "scale", "true_now", "virial", "dissipated", "energy", "mass", "dmin")
+REALS = (
+    "t_now",
+    "base",
+    "scale",
+    "true_now",
+    "virial",
+    "dissipated",
+    "energy",
+    "mass",
+    "dmin",
+    # the total momentum the run keeps (engine units, zero-padded in 2D): where only
+    # collisions change velocities it is conserved, and its round-off is removed at re-basings
+    "momentum_x",
+    "momentum_y",
+    "momentum_z",
+)
 COUNTS = (
     "collisions",
     "events",
@@ -54,7 +69,9 @@ COUNTS = (
 )
 
 # Index constants for the kernels (compiled code reads module-level integers as constants).
-T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN = range(len(REALS))
+T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN, MOMENTUM = range(
+    len(REALS) - 2
+)
 (COLLISIONS, EVENTS, CROSSINGS, STALE, BAD_I, BAD_J, RESCALES, REBASES, IDLE, REBUILDS) = range(
     len(COUNTS)
 )

@@ -1,0 +1,136 @@
+"""FluxLog: the total (kinetic + collisional) fluxes averaged over each interval between
+samples, in units of T, from Einstein–Helfand integrals restarted at every sample. Checked
+against a HelfandLog of the same trajectory, against the kinetic fluxes in a dilute gas, and
+for a long cooling run whose fluxes fall by 10⁻¹⁰⁰ and more; Garzó & Dufty's dense
+coefficients against their elastic and dilute limits."""
+
+import math
+
+import numpy as np
+import pytest
+
+import edmd
+from edmd.analysis import theory
+from edmd.errors import InvalidParameterError
+from edmd.moments import traceless_components
+from edmd.observe import Every, FluxLog, HelfandLog
+
+
+def _state(dim, n=200, eta=0.2, seed=4):
+    return edmd.State.random(n=n, dim=dim, packing_fraction=eta, seed=seed)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_flux_log_is_the_helfand_moments_increments(dim):
+    """The same run with a HelfandLog (integrals kept from the start) and with a FluxLog
+    (restarted at each sample): the trajectories are the same (transport never touches them),
+    and the FluxLog rows are the HelfandLog increments over Δt N T, T the geometric mean of
+    the interval's ends, to round-off."""
+    st = _state(dim)
+    a = edmd.Simulation(st, restitution=0.9, transport=True)
+    helfand = HelfandLog(Every(collisions=50))
+    temperatures = []
+
+    class Temperatures(edmd.observe.Observer):
+        def record(self, sim):
+            temperatures.append(sim.translational_temperature)
+
+    a.attach(helfand)
+    a.attach(Temperatures(Every(collisions=50)))
+    a.run(collisions=2000)
+    b = edmd.Simulation(st, restitution=0.9, transport=True)
+    flux = FluxLog(Every(collisions=50))
+    b.attach(flux)
+    b.run(collisions=2000)
+    assert np.array_equal(a.velocities, b.velocities)
+    t = np.array(helfand.times)
+    temperature = np.sqrt(np.array(temperatures[1:]) * np.array(temperatures[:-1]))
+    dt = np.diff(t)
+    stress = traceless_components(np.diff(helfand.stress, axis=0))
+    expected = stress / (dt * st.n * temperature)[:, None]
+    assert flux.stress.shape == expected.shape == (40, 2 if dim == 2 else 5)
+    assert flux.stress == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    heat = np.diff(helfand.heat, axis=0) / (dt * st.n * temperature**1.5)[:, None]
+    assert flux.heat == pytest.approx(heat, rel=1e-9, abs=1e-12)
+    assert flux.step == pytest.approx(2 * 50 / st.n)
+    # the first sample is the start of the first interval
+    assert len(flux.times) == 41 and flux.times[0] == 0.0
+
+
+def test_flux_log_kinetic_part_in_a_dilute_gas():
+    """At η = 10⁻⁷ collisions transfer almost nothing across the tiny diameters: the interval
+    averages are those of the kinetic stress, which stays constant between collisions, within
+    1 % of its spread (a short interval divides the one collision's transfer by a short Δt)."""
+    st = _state(3, n=300, eta=1e-7, seed=7)
+    sim = edmd.Simulation(st, transport=True)
+    flux = FluxLog(Every(collisions=1))
+    sim.attach(flux)
+    kinetic = [edmd.moments.kinetic_shear_stress(sim.velocities)]
+    for _ in range(30):
+        sim.run(collisions=1)
+        kinetic.append(edmd.moments.kinetic_shear_stress(sim.velocities))
+    # each interval holds one collision, at its end: the kinetic stress before it
+    spread = np.std(kinetic)
+    assert np.max(np.abs(flux.stress - np.array(kinetic[:-1]))) < 1e-2 * spread
+
+
+def test_flux_log_keeps_a_long_cooling_runs_precision():
+    """Spheres at ε = 0.8 through 1500 collisions per particle: T falls to about 10⁻⁷⁸. The
+    rows' spread at the end is that at the start (1/N-sized fluctuations in units of T),
+    which integrals kept from the start would have lost to round-off after a few hundred
+    collisions per particle."""
+    n = 200
+    sim = edmd.Simulation(_state(3, n=n, eta=0.01, seed=3), restitution=0.8, transport=True)
+    flux = FluxLog(Every(collisions=n // 4))
+    sim.attach(flux)
+    sim.run(collisions=750 * n)
+    assert sim.translational_temperature < 1e-60
+    s, q = flux.stress, flux.heat
+    assert np.all(np.isfinite(s)) and np.all(np.isfinite(q))
+    early, late = np.std(s[:500]), np.std(s[-500:])
+    assert 0.7 < late / early < 1.4
+    assert 0.5 < np.std(q[-500:]) / np.std(q[:500]) < 2.0
+    assert early == pytest.approx(1 / math.sqrt(n), rel=0.5)
+
+
+def test_flux_log_errors():
+    st = _state(2)
+    with pytest.raises(InvalidParameterError, match="transport=True"):
+        edmd.Simulation(st).restart_helfand()
+    sim = edmd.Simulation(st, transport=True)
+    sim.attach(HelfandLog(Every(collisions=10)))
+    sim.attach(FluxLog(Every(collisions=10)))
+    with pytest.raises(InvalidParameterError, match="attach one or the other"):
+        sim.run(collisions=100)
+
+
+@pytest.mark.parametrize("eta", [0.01, 0.1, 0.3])
+def test_garzo_dufty_elastic_limit_is_enskog_first_sonine(eta):
+    """At ε = 1: η_0 [(1/χ)(1 + 0.4 y χ)² + (48/(25π)) y² χ] and κ_0 [(1/χ)(1 + 0.6 y χ)² +
+    (32/(25π)) y² χ], y = 4η — Chapman & Cowling's Enskog values (theory.enskog_*) without
+    the dilute higher-Sonine factors."""
+    chi = float(theory.contact_value(eta, 3))
+    y = 4 * eta
+    eta0 = 5 / 16 / math.sqrt(math.pi)
+    viscosity = eta0 * ((1 + 0.4 * y * chi) ** 2 / chi + 48 / (25 * math.pi) * y * y * chi)
+    kappa0 = 15 / 4 * eta0
+    kappa = kappa0 * ((1 + 0.6 * y * chi) ** 2 / chi + 32 / (25 * math.pi) * y * y * chi)
+    assert theory.enskog_hcs_shear_viscosity(1.0, eta) == pytest.approx(viscosity, rel=1e-12)
+    assert theory.enskog_hcs_thermal_conductivity(1.0, eta) == pytest.approx(kappa, rel=1e-12)
+    # theory.enskog_* carry 1.016 and 1.025 on their kinetic parts only
+    kinetic = eta0 * 1.016 * (1 + 0.4 * y * chi) ** 2 / chi
+    assert theory.enskog_shear_viscosity(eta) == pytest.approx(
+        kinetic + eta0 * 48 / (25 * math.pi) * y * y * chi, rel=2e-4
+    )
+
+
+@pytest.mark.parametrize("eps", [0.9, 0.7, 0.5])
+def test_garzo_dufty_dilute_limit_is_brey_et_al(eps):
+    a2 = float(theory.sonine_a2_van_noije_ernst(eps, 3))
+    eta0 = 5 / 16 / math.sqrt(math.pi)
+    assert theory.enskog_hcs_shear_viscosity(eps, 1e-12, a2=a2) == pytest.approx(
+        eta0 * theory.hcs_viscosity_ratio(eps, 3, a2), rel=1e-9
+    )
+    assert theory.enskog_hcs_thermal_conductivity(eps, 1e-12, a2=a2) == pytest.approx(
+        15 / 4 * eta0 * theory.hcs_thermal_conductivity_ratio(eps, 3, a2), rel=1e-9
+    )
