@@ -862,7 +862,22 @@ class SubBoxCounter(Observer):
         return self.sides**self.box.size / float(np.prod(self.box))
 
 
-class HelfandLog(Observer):
+class _FluxSeries:
+    """The ``stress`` and ``heat`` rows an observer has gathered, as arrays."""
+
+    _stress: list
+    _heat: list
+
+    @property
+    def stress(self) -> np.ndarray:
+        return np.array(self._stress, np.float64)
+
+    @property
+    def heat(self) -> np.ndarray:
+        return np.array(self._heat, np.float64)
+
+
+class HelfandLog(_FluxSeries, Observer):
     """The Einstein–Helfand moments (:attr:`edmd.Simulation.helfand`) and the temperature at
     each sample, for :func:`edmd.analysis.transport.transport_coefficients`; the simulation
     must be built with ``transport=True``. Sample on a time trigger
@@ -890,19 +905,11 @@ class HelfandLog(Observer):
         self._temperature.append(sim.translational_temperature)
 
     @property
-    def stress(self) -> np.ndarray:
-        return np.array(self._stress, np.float64)
-
-    @property
-    def heat(self) -> np.ndarray:
-        return np.array(self._heat, np.float64)
-
-    @property
     def temperatures(self) -> np.ndarray:
         return np.array(self._temperature, np.float64)
 
 
-class FluxLog(Observer):
+class FluxLog(_FluxSeries, Observer):
     """The total (kinetic and collisional) shear stress and heat flux averaged over each
     interval between samples, in units of the temperature: the Green–Kubo input for the
     transport coefficients of a freely cooling gas at any density (the simulation must be
@@ -973,14 +980,6 @@ class FluxLog(Observer):
         )
         self._steps.append(2.0 * (sim.collisions - colls0) / self.n)
         self._restart(sim)
-
-    @property
-    def stress(self) -> np.ndarray:
-        return np.array(self._stress, np.float64)
-
-    @property
-    def heat(self) -> np.ndarray:
-        return np.array(self._heat, np.float64)
 
     @property
     def step(self) -> float:

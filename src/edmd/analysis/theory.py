@@ -611,6 +611,19 @@ def heat_flux_relaxation_rate_per_collision(eps, dim, a2=0.0):
     return _out(_per_collision(4.0 / (d + 2) * (1.0 + e) / d * bracket, b2))
 
 
+def _first_sonine_ratio(rate, cooling_weight, eps, dim, a2):
+    """ν(1)/(ν(ε, a2) − w ζ(ε, a2)), both rates per Maxwellian collision: the shape of the
+    cooling gas's first-Sonine transport coefficients over the elastic gas's (w = 1/2 for the
+    viscosity, 2 for the conductivity)."""
+    d = _dim(dim)
+    e = _eps(eps)
+    b2 = _arr(a2, "Sonine coefficient a2")
+    per_maxwellian = 1.0 - b2 / 16.0
+    nu = np.asarray(rate(e, d, b2)) * per_maxwellian
+    zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
+    return float(rate(1.0, d)) / (nu - cooling_weight * zeta)
+
+
 def hcs_viscosity_ratio(eps, dim, a2=0.0):
     """η_HCS/η_elastic: the shear viscosity of the dilute homogeneous cooling state over that
     of the elastic gas at the same density and temperature, in the first Sonine approximation
@@ -625,14 +638,7 @@ def hcs_viscosity_ratio(eps, dim, a2=0.0):
     green_kubo` with ``decay`` = ζ/2 measures N ∫ C dc = η ω/p in collisions per particle,
     which is this ratio times (1 − a2/16) (the collision frequency) times its elastic value.
     Dimensionless."""
-    d = _dim(dim)
-    e = _eps(eps)
-    b2 = _arr(a2, "Sonine coefficient a2")
-    per_maxwellian = 1.0 - b2 / 16.0
-    nu = np.asarray(stress_relaxation_rate_per_collision(e, d, b2)) * per_maxwellian
-    nu_elastic = float(stress_relaxation_rate_per_collision(1.0, d))
-    zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
-    return _out(nu_elastic / (nu - 0.5 * zeta))
+    return _out(_first_sonine_ratio(stress_relaxation_rate_per_collision, 0.5, eps, dim, a2))
 
 
 def hcs_thermal_conductivity_ratio(eps, dim, a2=0.0):
@@ -663,14 +669,9 @@ def hcs_thermal_conductivity_ratio(eps, dim, a2=0.0):
     arXiv:cond-mat/0604078, by an independent method). Beyond the Maxwellian gas the
     self-correlation is not exactly the Chapman–Enskog response either (the flux's
     conjugate involves the cooling state's own distribution). Dimensionless."""
-    d = _dim(dim)
-    e = _eps(eps)
     b2 = _arr(a2, "Sonine coefficient a2")
-    per_maxwellian = 1.0 - b2 / 16.0
-    nu = np.asarray(heat_flux_relaxation_rate_per_collision(e, d, b2)) * per_maxwellian
-    nu_elastic = float(heat_flux_relaxation_rate_per_collision(1.0, d))
-    zeta = np.asarray(haff_cooling_rate_per_collision(e, d, b2)) * per_maxwellian
-    return _out((1.0 + 2.0 * b2) * nu_elastic / (nu - 2.0 * zeta))
+    ratio = _first_sonine_ratio(heat_flux_relaxation_rate_per_collision, 2.0, eps, dim, b2)
+    return _out((1.0 + 2.0 * b2) * ratio)
 
 
 def _garzo_dufty(eps, eta, a2):
