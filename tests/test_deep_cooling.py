@@ -48,8 +48,8 @@ def test_a_moving_gas_keeps_its_momentum():
 
 
 def test_version_10_checkpoints_load_and_keep_their_momentum(tmp_path):
-    """Format 10 had no kept momentum: loading keeps the momentum the gas has, and the run goes
-    on exactly as one that never stopped."""
+    """Format 10 had no kept momentum: loading keeps the momentum the gas has by the rule of a
+    new run (zero here: round-off), and the run goes on exactly as one that never stopped."""
     import json
 
     st = edmd.State.random(100, 2, packing_fraction=0.2, seed=5)

@@ -947,20 +947,21 @@ class FluxLog(_FluxSeries, Observer):
         self._mass = 1.0
         self.n = 0
 
-    def _restart(self, sim) -> None:
-        if any(isinstance(o, HelfandLog) for o in getattr(sim, "observers", [])):
-            raise InvalidParameterError(
-                "a FluxLog restarts the Helfand integrals at each sample, which a HelfandLog "
-                "on the same run reads as its whole history; attach one or the other"
-            )
+    def _restart(self, sim, temperature: float) -> None:
         sim.restart_helfand()
-        self._last = (sim.time, sim.translational_temperature, sim.collisions)
+        self._last = (sim.time, temperature, sim.collisions)
 
     def next_trigger(self, sim):
         if self._last is None:
+            if any(isinstance(o, HelfandLog) for o in sim.observers):
+                raise InvalidParameterError(
+                    "a FluxLog restarts the Helfand integrals at each sample, which a "
+                    "HelfandLog on the same run reads as its whole history; attach one or "
+                    "the other"
+                )
             self.n = sim.n
             self._mass = float(np.mean(sim.state.masses))
-            self._restart(sim)
+            self._restart(sim, sim.translational_temperature)
         return super().next_trigger(sim)
 
     def record(self, sim):
@@ -970,7 +971,7 @@ class FluxLog(_FluxSeries, Observer):
         dt = sim.time - t0
         if sim.collisions == colls0:
             # a sample where the last one was (the trigger's start): nothing to average over
-            self._restart(sim)
+            self._restart(sim, temp1)
             return
         temperature = math.sqrt(temp0 * temp1)
         self._stress.append(traceless_components(h.stress[None])[0] / (dt * self.n * temperature))
@@ -979,7 +980,7 @@ class FluxLog(_FluxSeries, Observer):
             h.heat * math.sqrt(self._mass) / (dt * self.n) / temperature / math.sqrt(temperature)
         )
         self._steps.append(2.0 * (sim.collisions - colls0) / self.n)
-        self._restart(sim)
+        self._restart(sim, temp1)
 
     @property
     def step(self) -> float:

@@ -168,13 +168,23 @@ def _from_v9(data) -> None:
         data["shear"] = np.zeros(3, np.float64)
 
 
+def _kept_momentum(masses: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """(3,) the total momentum a run keeps (``fs[MOMENTUM]``): that of these velocities (N, d),
+    any units, or zero where it is round-off (within 1e-12 of the thermal momentum √(Σ m v²
+    · M), as ``State.random`` leaves a gas at rest as a whole)."""
+    momentum = np.zeros(3)
+    momentum[: velocities.shape[1]] = masses @ velocities
+    thermal = math.sqrt(float(masses @ np.sum(velocities * velocities, axis=1)) * masses.sum())
+    return momentum if np.linalg.norm(momentum) > 1e-12 * thermal else np.zeros(3)
+
+
 def _from_v10(data, meta) -> None:
     """Turn a version-10 (or converted older) checkpoint into version 11: the run keeps the
-    total momentum it has now (the three last reals)."""
+    total momentum it has now (the three last reals), by the rule of a new run."""
     fs = np.asarray(data["fs"], np.float64)
     if fs.shape[0] == len(_E.REALS) - 3:
-        P = np.asarray(data["P"], np.float64)
-        momentum = np.asarray(data["mass"], np.float64) @ P[:, _L.V : _L.V + 3]
+        velocities = np.asarray(data["P"], np.float64)[:, _L.V : _L.V + int(meta["dim"])]
+        momentum = _kept_momentum(np.asarray(data["mass"], np.float64), velocities)
         data["fs"] = np.concatenate([fs, momentum])
         meta["scalars"] = {"fs": list(_E.REALS), "ist": list(_E.COUNTS)}
 
@@ -551,12 +561,7 @@ class Simulation:
         fs[_E.ENERGY] = state.kinetic_energy + self._rotational_energy_of(a)
         fs[_E.MASS] = state.masses.sum()
         fs[_E.DMIN] = state.diameters.min()
-        # the momentum the run keeps: the start's, or zero where that is round-off (a gas set
-        # at rest as a whole, as State.random does, within 1e-12 of its thermal momentum)
-        momentum = state.masses @ state.velocities
-        thermal = math.sqrt(2.0 * state.kinetic_energy * fs[_E.MASS])
-        if np.linalg.norm(momentum) > 1e-12 * thermal:
-            fs[_E.MOMENTUM : _E.MOMENTUM + dim] = momentum
+        fs[_E.MOMENTUM : _E.MOMENTUM + 3] = _kept_momentum(state.masses, state.velocities)
         if self.transport:
             _transport.start(a["flux"], state.velocities, state.masses, 0.0)
         self._attach(a)
@@ -934,9 +939,8 @@ class Simulation:
             raise InvalidParameterError(
                 "this Simulation does not track transport: build it with transport=True"
             )
-        a = self._a
-        velocities = a["P"][:, _L.V : _L.V + self.dim] / a["fs"][_E.SCALE]
-        _transport.start(a["flux"], velocities, a["mass"], self.time)
+        masses = self._user_order(self._a["mass"])
+        _transport.start(self._a["flux"], self.velocities, masses, self.time)
 
     def _per_wall(self, name, dtype) -> np.ndarray:
         """A wall array as (d, 2): [axis, 0 lower / 1 upper wall]; zeros on periodic axes."""

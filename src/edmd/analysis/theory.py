@@ -446,19 +446,25 @@ _ENSKOG = {
 }
 
 
-def _enskog(which, eta, temperature, mass, diameter, dim):
-    d = _dim(dim)
-    e = _eta(eta)
+def _dilute(which, temperature, mass, diameter, d):
+    """The first-approximation dilute coefficient η₀ or λ₀ (``which``) of :data:`_ENSKOG`,
+    without its higher-Sonine factor."""
     t = _positive(temperature, "temperature")
     m = _positive(mass, "mass")
     s = _positive(diameter, "diameter")
-    sonine, prefactor, linear, quadratic = _ENSKOG[d][which]
+    prefactor = _ENSKOG[d][which][1]
+    if which == "viscosity":
+        return prefactor * np.sqrt(m * t / math.pi) / s ** (d - 1)
+    return prefactor * np.sqrt(t / (math.pi * m)) / s ** (d - 1)
+
+
+def _enskog(which, eta, temperature, mass, diameter, dim):
+    d = _dim(dim)
+    e = _eta(eta)
+    sonine, _, linear, quadratic = _ENSKOG[d][which]
+    dilute = _dilute(which, temperature, mass, diameter, d)
     chi = contact_value(e, d)
     y = _unit_sphere_factor(d) * e
-    if which == "viscosity":
-        dilute = prefactor * np.sqrt(m * t / math.pi) / s ** (d - 1)
-    else:
-        dilute = prefactor * np.sqrt(t / (math.pi * m)) / s ** (d - 1)
     return _out(sonine * dilute * (1.0 / chi + linear * y + quadratic * y * y * chi))
 
 
@@ -676,8 +682,9 @@ def hcs_thermal_conductivity_ratio(eps, dim, a2=0.0):
 
 def _garzo_dufty(eps, eta, a2):
     """The reduced Navier–Stokes coefficients of the dense cooling state of smooth inelastic
-    hard spheres, Garzó & Dufty, Phys. Rev. E 59, 5895 (1999), first Sonine: (η*, κ*, p*), η
-    in units of η_0 = (5/16) √(m T/π)/σ², κ of κ_0 = (15/4) η_0/m, p of n T. Their c* is 2 a2
+    hard spheres, Garzó & Dufty, Phys. Rev. E 59, 5895 (1999), first Sonine: (η*, κ*), η
+    in units of η_0 = (5/16) √(m T/π)/σ², κ of κ_0 = (15/4) η_0/m (p* = 1 + 2(1 + ε) φ χ is
+    the pressure in units of n T, which κ* needs). Their c* is 2 a2
     (they use van Noije & Ernst's). At ε = 1 they are Chapman & Cowling's Enskog values
     without the higher-Sonine factors (0.8 y and 0.6112 y² χ beside (1/χ)(1 + 0.4 y χ)²; 1.2 y
     and 0.4074 y² χ beside (1/χ)(1 + 0.6 y χ)², y = 4η); at zero density :func:`
@@ -712,7 +719,7 @@ def _garzo_dufty(eps, eta, a2):
     conductivity = kappa_kinetic * (1.0 + 1.2 * phi * chi * (1.0 + e)) + (
         256.0 / 25.0 * phi**2 / math.pi * chi * (1.0 + e) * (1.0 + 7.0 * c / 32.0)
     )
-    return viscosity, conductivity, pressure
+    return viscosity, conductivity
 
 
 def enskog_hcs_shear_viscosity(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, a2=0.0):
@@ -730,11 +737,8 @@ def enskog_hcs_shear_viscosity(eps, eta, temperature=1.0, mass=1.0, diameter=1.0
     density: :class:`edmd.observe.FluxLog` and :func:`edmd.analysis.transport.green_kubo`
     (README). a2 = 0 is the Maxwellian form; Garzó & Dufty use van Noije & Ernst's
     (:func:`sonine_a2_van_noije_ernst`)."""
-    viscosity, _, _ = _garzo_dufty(eps, eta, a2)
-    t = _positive(temperature, "temperature")
-    m = _positive(mass, "mass")
-    s = _positive(diameter, "diameter")
-    return _out(viscosity * 5.0 / 16.0 * np.sqrt(m * t / math.pi) / s**2)
+    viscosity, _ = _garzo_dufty(eps, eta, a2)
+    return _out(viscosity * _dilute("viscosity", temperature, mass, diameter, 3))
 
 
 def enskog_hcs_thermal_conductivity(eps, eta, temperature=1.0, mass=1.0, diameter=1.0, a2=0.0):
@@ -750,11 +754,8 @@ def enskog_hcs_thermal_conductivity(eps, eta, temperature=1.0, mass=1.0, diamete
     a2/512), ζ* as in :func:`enskog_hcs_shear_viscosity`. At ε = 1 it is
     :func:`enskog_thermal_conductivity` without its 1.025; at η → 0, :func:`
     hcs_thermal_conductivity_ratio` times κ_0 (tested)."""
-    _, conductivity, _ = _garzo_dufty(eps, eta, a2)
-    t = _positive(temperature, "temperature")
-    m = _positive(mass, "mass")
-    s = _positive(diameter, "diameter")
-    return _out(conductivity * 75.0 / 64.0 * np.sqrt(t / (math.pi * m)) / s**2)
+    _, conductivity = _garzo_dufty(eps, eta, a2)
+    return _out(conductivity * _dilute("conductivity", temperature, mass, diameter, 3))
 
 
 def msd_per_collision(eps, eta, diameter=1.0, *, dim=3):

@@ -135,56 +135,29 @@ def read_state(par, grid, sc, pos, vel, img):
     wrap_into_box(pos, img, box)
 
 
-@kernel()
-def rescale(target_temperature, par, dim, sc, q):
-    """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``
-    (and the spins of rough particles by the same factor; ``q`` their inertia factor).
+@kernel(inline="always")
+def momentum(par, k):
+    """Σ m v_k over all particles (engine units)."""
+    P, mass = par.P, par.mass
+    p = 0.0
+    for i in range(P.shape[0]):
+        p += mass[i] * P[i, V + k]
+    return p
 
-    S is multiplied by the factor, so true velocities (engine / S) and true time are unchanged
-    by the operation itself. All particles must be synchronised (call :func:`rebase` first) and
-    all events re-predicted afterwards.
-    """
-    P, mass, fs = par.P, par.mass, sc.fs
-    n = P.shape[0]
-    mtot = fs[MASS]
-    for k in range(dim):
-        p = 0.0
-        for i in range(n):
-            p += mass[i] * P[i, V + k]
-        vcm = p / mtot
-        for i in range(n):
-            P[i, V + k] -= vcm
-    e2 = 0.0
-    for i in range(n):
-        for k in range(dim):
-            e2 += mass[i] * P[i, V + k] * P[i, V + k]
-    if e2 <= 0.0:
-        return
-    f = np.sqrt(target_temperature * dim * n / e2)
-    for i in range(n):
-        for k in range(dim):
-            P[i, V + k] *= f
-    # spins are in engine units too (S × true ones); no rows for smooth particles
-    spin = par.spin
-    rot = 0.0
-    for i in range(spin.shape[0]):
-        w2 = 0.0
-        for k in range(3):
-            spin[i, k] *= f
-            w2 += spin[i, k] * spin[i, k]
-        rot += q * mass[i] * (0.5 * P[i, D]) ** 2 * w2
-    fs[SCALE] *= f
-    # the energy sum holds the spins' energy too, as collisions take their losses from both
-    fs[ENERGY] = 0.5 * e2 * f * f + 0.5 * rot
-    for k in range(3):
-        fs[MOMENTUM + k] = 0.0  # the centre of mass is at rest now
-    sc.ist[RESCALES] += 1
+
+@kernel(inline="always")
+def shift_velocities(par, k, u):
+    """Subtract u from every particle's velocity component k."""
+    P = par.P
+    for i in range(P.shape[0]):
+        P[i, V + k] -= u
 
 
 @kernel(inline="always")
 def energy_sum(par, dim, q):
     """Σ ½ m |v|² + Σ ½ q m (σ/2)² |ω|² over all particles, engine units: the sum that the
-    collisions decrement by what they dissipate (``fs[ENERGY]``)."""
+    collisions decrement by what they dissipate (``fs[ENERGY]``; the spins' energy is in it
+    because collisions take their losses from both)."""
     P, mass, spin = par.P, par.mass, par.spin
     e2 = 0.0
     for i in range(P.shape[0]):
@@ -197,6 +170,41 @@ def energy_sum(par, dim, q):
             w2 += spin[i, k] * spin[i, k]
         rot += q * mass[i] * (0.5 * P[i, D]) ** 2 * w2
     return 0.5 * (e2 + rot)
+
+
+@kernel()
+def rescale(target_temperature, par, dim, sc, q):
+    """Remove the centre-of-mass velocity and scale engine velocities to ``target_temperature``
+    (and the spins of rough particles by the same factor; ``q`` their inertia factor).
+
+    S is multiplied by the factor, so true velocities (engine / S) and true time are unchanged
+    by the operation itself. All particles must be synchronised (call :func:`rebase` first) and
+    all events re-predicted afterwards.
+    """
+    P, mass, fs = par.P, par.mass, sc.fs
+    n = P.shape[0]
+    for k in range(dim):
+        shift_velocities(par, k, momentum(par, k) / fs[MASS])
+    e2 = 0.0
+    for i in range(n):
+        for k in range(dim):
+            e2 += mass[i] * P[i, V + k] * P[i, V + k]
+    if e2 <= 0.0:
+        return
+    f = np.sqrt(target_temperature * dim * n / e2)
+    for i in range(n):
+        for k in range(dim):
+            P[i, V + k] *= f
+    # spins are in engine units too (S × true ones); no rows for smooth particles
+    spin = par.spin
+    for i in range(spin.shape[0]):
+        for k in range(3):
+            spin[i, k] *= f
+    fs[SCALE] *= f
+    fs[ENERGY] = energy_sum(par, dim, q)
+    for k in range(3):
+        fs[MOMENTUM + k] = 0.0  # the centre of mass is at rest now
+    sc.ist[RESCALES] += 1
 
 
 @kernel(inline="always")
@@ -216,26 +224,17 @@ def keep_momentum(par, grid, model, sc, dim):
         return
     if model.drive.params[0] != 0.0:
         return
-    P, mass, fs = par.P, par.mass, sc.fs
-    n = P.shape[0]
-    drift2 = 0.0
-    for k in range(dim):
-        p = 0.0
-        for i in range(n):
-            p += mass[i] * P[i, V + k]
-        u = (p - fs[MOMENTUM + k]) / fs[MASS]
-        drift2 += u * u
-    thermal2 = 2.0 * max(fs[ENERGY], 0.0) / fs[MASS]
-    if drift2 <= 1e-20 * thermal2:
+    fs = sc.fs
+    # the drift per axis (zero on the axes a 2D run lacks); no arrays in compiled loops
+    u0 = (momentum(par, 0) - fs[MOMENTUM]) / fs[MASS]
+    u1 = (momentum(par, 1) - fs[MOMENTUM + 1]) / fs[MASS]
+    u2 = (momentum(par, 2) - fs[MOMENTUM + 2]) / fs[MASS] if dim == 3 else 0.0
+    if u0 * u0 + u1 * u1 + u2 * u2 <= 1e-20 * 2.0 * max(fs[ENERGY], 0.0) / fs[MASS]:
         return
-    # (no arrays are allocated in the loop: the drift is summed again per axis)
-    for k in range(dim):
-        p = 0.0
-        for i in range(n):
-            p += mass[i] * P[i, V + k]
-        u = (p - fs[MOMENTUM + k]) / fs[MASS]
-        for i in range(n):
-            P[i, V + k] -= u
+    shift_velocities(par, 0, u0)
+    shift_velocities(par, 1, u1)
+    if dim == 3:
+        shift_velocities(par, 2, u2)
 
 
 @kernel(error_model="numpy")
@@ -318,7 +317,9 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
                 rebase(te, par, grid, cal, sc, ev)
                 # the running sum of the energy keeps the absolute round-off of its start, so
                 # a gas left to cool by many decades without rescaling would read it as zero
-                # (and every collision as a burst of inelastic collapse): re-add it here
+                # (and every collision as a burst of inelastic collapse): re-add it here, at
+                # collision counts (not in rebase, which the driver also calls between chunks,
+                # so that chunked runs agree)
                 sc.fs[ENERGY] = energy_sum(par, dim, model.roughness[2])
                 keep_momentum(par, grid, model, sc, dim)
                 te = 0.0

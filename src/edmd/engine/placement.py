@@ -53,6 +53,24 @@ def _pair_gap(r, i, xj, diam_i, diam_j, box):
 
 
 @njit(cache=True)
+def _search_cells(diam, box):
+    """Cells per axis of the grid that finds overlaps: no narrower than the widest particle
+    (so the 3^d neighbourhood finds every overlap) and no more of them than particles (a
+    very dilute box would otherwise ask for a grid of its volume in diameters: 10⁹ cells for
+    300 spheres at η = 10⁻⁷). What the search finds does not depend on the grid."""
+    n = diam.shape[0]
+    dim = box.shape[0]
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, diam[i])
+    volume = 1.0
+    for k in range(dim):
+        volume *= box[k]
+    ncell, _ = grid_shape(box, max(dmax, (volume / max(n, 1)) ** (1.0 / dim)))
+    return ncell
+
+
+@njit(cache=True)
 def find_overlap(r, diam, box, rel_tol):
     """First pair (i, j) with |r_i - r_j| < (1 - rel_tol) σ_ij, or (-1, -1) if none.
 
@@ -60,17 +78,7 @@ def find_overlap(r, diam, box, rel_tol):
     searched pairwise when it does not, which is only the case for tiny systems).
     """
     n, dim = r.shape
-    dmax = 0.0
-    for i in range(n):
-        dmax = max(dmax, diam[i])
-    volume = 1.0
-    for k in range(dim):
-        volume *= box[k]
-    # cells no narrower than the widest particle (the 3^d neighbourhood finds every overlap)
-    # and no more of them than particles: a very dilute box would otherwise ask for a grid
-    # of its volume in diameters (10⁹ cells for 300 spheres at η = 10⁻⁷). The placement does
-    # not depend on the grid, only on the random points and the exact overlap test.
-    ncell, _ = grid_shape(box, max(dmax, (volume / max(n, 1)) ** (1.0 / dim)))
+    ncell = _search_cells(diam, box)
     small = False
     for k in range(dim):
         if ncell[k] < 3:
@@ -121,17 +129,7 @@ def random_sequential_addition(diam, box, seed, max_attempts):
     np.random.seed(seed)  # noqa: NPY002
     n = diam.shape[0]
     dim = box.shape[0]
-    dmax = 0.0
-    for i in range(n):
-        dmax = max(dmax, diam[i])
-    volume = 1.0
-    for k in range(dim):
-        volume *= box[k]
-    # cells no narrower than the widest particle (the 3^d neighbourhood finds every overlap)
-    # and no more of them than particles: a very dilute box would otherwise ask for a grid
-    # of its volume in diameters (10⁹ cells for 300 spheres at η = 10⁻⁷). The placement does
-    # not depend on the grid, only on the random points and the exact overlap test.
-    ncell, _ = grid_shape(box, max(dmax, (volume / max(n, 1)) ** (1.0 / dim)))
+    ncell = _search_cells(diam, box)
     total = 1
     for k in range(dim):
         total *= ncell[k]
