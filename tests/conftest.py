@@ -46,6 +46,28 @@ def same_arrays(sim_a, sim_b):
     return set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
 
 
+def rewrite_checkpoint(src, dst, change):
+    """Copy the checkpoint ``src`` to ``dst`` with ``change(meta, data)`` applied to its
+    metadata (a dict) and its arrays (a dict by name): how the tests write older formats and
+    edited files."""
+    import json
+
+    with np.load(src) as f:
+        data = dict(f)
+    meta = json.loads(bytes(data["meta"]).decode())
+    change(meta, data)
+    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    with open(dst, "wb") as f:
+        np.savez(f, **data)
+
+
+def drop_kept_momentum(meta, data):
+    """Undo format 11 in a checkpoint being rewritten: no kept momentum (the last three
+    reals)."""
+    data["fs"] = data["fs"][:-3]
+    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
+
+
 def assert_resume_matches(cfg, tmp_path, total, part):
     """Run ``cfg`` (a config dict) to ``total`` collisions per particle in one go, and to
     ``part`` then resumed to ``total``: both directories' thermo tables must be equal. Returns

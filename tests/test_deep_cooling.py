@@ -50,25 +50,23 @@ def test_a_moving_gas_keeps_its_momentum():
 def test_version_10_checkpoints_load_and_keep_their_momentum(tmp_path):
     """Format 10 had no kept momentum: loading keeps the momentum the gas has by the rule of a
     new run (zero here: round-off), and the run goes on exactly as one that never stopped."""
-    import json
+    from conftest import drop_kept_momentum, rewrite_checkpoint
 
     st = edmd.State.random(100, 2, packing_fraction=0.2, seed=5)
     whole = edmd.Simulation(st, 0.9).run(collisions=3000)
     part = edmd.Simulation(st, 0.9).run(collisions=1000)
     part.save(tmp_path / "c.npz")
-    with np.load(tmp_path / "c.npz") as z:
-        data = {k: z[k] for k in z.files}
-    meta = json.loads(bytes(data["meta"]).decode())
-    assert meta["version"] == 11 and meta["scalars"]["fs"][-3:] == [
-        "momentum_x",
-        "momentum_y",
-        "momentum_z",
-    ]
-    meta["version"] = 10
-    data["fs"] = data["fs"][:-3]
-    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
-    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    np.savez(tmp_path / "v10.npz", **data)
+
+    def as_v10(meta, data):
+        assert meta["version"] == 11 and meta["scalars"]["fs"][-3:] == [
+            "momentum_x",
+            "momentum_y",
+            "momentum_z",
+        ]
+        meta["version"] = 10
+        drop_kept_momentum(meta, data)
+
+    rewrite_checkpoint(tmp_path / "c.npz", tmp_path / "v10.npz", as_v10)
     resumed = edmd.Simulation.load(tmp_path / "v10.npz")
     resumed.run(collisions=2000)
     assert np.array_equal(resumed.state.positions, whole.state.positions)

@@ -1,7 +1,6 @@
 """The engine state's table and named groups, absolute run targets, and the checkpoint paths
 that the table drives."""
 
-import json
 
 import numpy as np
 import pytest
@@ -9,7 +8,7 @@ import pytest
 import edmd
 from edmd.engine import state as E
 
-from conftest import engine_arrays, same_arrays, small_state
+from conftest import engine_arrays, rewrite_checkpoint, same_arrays, small_state
 
 
 def test_groups_cover_the_table_in_order():
@@ -106,13 +105,7 @@ def test_run_until_rejects_bad_targets(kw, match):
 
 
 def _rewrite_meta(src, dst, change):
-    with np.load(src) as f:
-        data = dict(f)
-    meta = json.loads(bytes(data["meta"]).decode())
-    change(meta)
-    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    with open(dst, "wb") as f:
-        np.savez(f, **data)
+    rewrite_checkpoint(src, dst, lambda meta, data: change(meta))
 
 
 def test_version_4_checkpoints_continue_exactly(tmp_path):

@@ -238,23 +238,20 @@ def test_config_refuses_shear_with_walls(boundary, key):
 
 def test_version_9_checkpoints_load_as_unsheared(tmp_path):
     """Format 9 had no shear array: loading adds an unsheared one and the run goes on exactly."""
-    import json
+    from conftest import drop_kept_momentum, rewrite_checkpoint
 
     st = edmd.State.random(100, 2, packing_fraction=0.2, seed=5)
     whole = edmd.Simulation(st, 0.9).run(collisions=3000)
     part = edmd.Simulation(st, 0.9).run(collisions=1000)
     part.save(tmp_path / "c.npz")
-    with np.load(tmp_path / "c.npz") as z:
-        data = {k: z[k] for k in z.files}
-    meta = json.loads(bytes(data["meta"]).decode())
-    assert meta["version"] == 11
-    meta["version"] = 9
-    del meta["shear_rate"], data["shear"]
-    # nor the kept momentum (format 11)
-    data["fs"] = data["fs"][:-3]
-    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
-    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    np.savez(tmp_path / "v9.npz", **data)
+
+    def as_v9(meta, data):
+        assert meta["version"] == 11
+        meta["version"] = 9
+        del meta["shear_rate"], data["shear"]
+        drop_kept_momentum(meta, data)  # nor format 11's kept momentum
+
+    rewrite_checkpoint(tmp_path / "c.npz", tmp_path / "v9.npz", as_v9)
     resumed = edmd.Simulation.load(tmp_path / "v9.npz")
     assert resumed.shear_rate == 0.0
     resumed.run(collisions=2000)

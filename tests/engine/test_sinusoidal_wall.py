@@ -235,22 +235,22 @@ def test_resumes_bit_identically(tmp_path):
 
 def test_version_8_checkpoints_still_load(tmp_path):
     """Format 8 stored two wall parameters; loading pads them, and the run goes on exactly."""
+    from conftest import drop_kept_momentum, rewrite_checkpoint
+
     st = edmd.State.random(100, 2, packing_fraction=0.2, seed=5, walls="y")
     spec = {"y": (edmd.SawtoothWall(1.0, 0.9), edmd.Wall())}
     whole = edmd.Simulation(st, 0.9, boundaries=spec).run(collisions=3000)
     part = edmd.Simulation(st, 0.9, boundaries=spec).run(collisions=1000)
     part.save(tmp_path / "c.npz")
-    with np.load(tmp_path / "c.npz") as z:
-        data = {k: z[k] for k in z.files}
-    meta = json.loads(bytes(data["meta"]).decode())
-    assert meta["version"] == 11 and data["wall_params"].shape == (4, 4)
-    meta["version"] = 8
-    data["wall_params"] = data["wall_params"][:, :2]
-    del data["shear"]  # format 10's; a version-8 file has no shear
-    data["fs"] = data["fs"][:-3]  # nor format 11's kept momentum
-    meta["scalars"]["fs"] = meta["scalars"]["fs"][:-3]
-    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    np.savez(tmp_path / "v8.npz", **data)
+
+    def as_v8(meta, data):
+        assert meta["version"] == 11 and data["wall_params"].shape == (4, 4)
+        meta["version"] = 8
+        data["wall_params"] = data["wall_params"][:, :2]
+        del data["shear"]  # format 10's; a version-8 file has no shear
+        drop_kept_momentum(meta, data)  # nor format 11's kept momentum
+
+    rewrite_checkpoint(tmp_path / "c.npz", tmp_path / "v8.npz", as_v8)
     resumed = edmd.Simulation.load(tmp_path / "v8.npz").run(collisions=2000)
     assert np.array_equal(whole.state.positions, resumed.state.positions)
 

@@ -169,18 +169,18 @@ def test_thermal_checkpoint_resumes_bit_identically(tmp_path):
 
 
 def test_checkpoint_with_edited_boundaries_is_refused(tmp_path):
-    import json
     import zipfile
+
+    from conftest import rewrite_checkpoint
 
     st = edmd.State.random(100, 2, packing_fraction=0.2, seed=5, walls="y")
     sim = edmd.Simulation(st, boundaries={"y": edmd.Wall()}).run(collisions=500)
     sim.save(tmp_path / "c.npz")
-    with np.load(tmp_path / "c.npz") as z:
-        data = {k: z[k] for k in z.files}
-    meta = json.loads(bytes(data["meta"]).decode())
-    meta["boundaries"] = {"y": [{"kind": "wall", "restitution": 0.5}] * 2}
-    data["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    np.savez(tmp_path / "edited.npz", **data)
+
+    def edit(meta, data):
+        meta["boundaries"] = {"y": [{"kind": "wall", "restitution": 0.5}] * 2}
+
+    rewrite_checkpoint(tmp_path / "c.npz", tmp_path / "edited.npz", edit)
     with pytest.raises(edmd.CheckpointError, match="do not lower"):
         edmd.Simulation.load(tmp_path / "edited.npz")
     assert zipfile.is_zipfile(tmp_path / "c.npz")
