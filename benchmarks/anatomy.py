@@ -40,7 +40,7 @@ def predict_each(order, particles, grid, nb, events):
     (so that nothing is optimised away)."""
     s = 0.0
     for i in order:
-        s += predict(i, particles.P[i, T], particles, grid, nb, events)
+        s += predict(i, particles.P[i, T], particles, grid, nb, events, -1)
     return s
 
 
@@ -75,7 +75,7 @@ def prediction_cost(n: int, dim: int, eta: float, predictions: int, seed: int = 
         sim._par,
         sim._grid,
         sim._nb,
-        Events(sim._ev.partner.copy(), sim._ev.stamp.copy(), sim._ev.kick_at),
+        Events(sim._ev.partner.copy(), sim._ev.stamp.copy(), sim._ev.kick_at, sim._ev.cand.copy()),
     )
     m = min(n, predictions)
     out = {}

@@ -58,7 +58,7 @@ def test_version_10_checkpoints_load_and_keep_their_momentum(tmp_path):
     part.save(tmp_path / "c.npz")
 
     def as_v10(meta, data):
-        assert meta["version"] == 11 and meta["scalars"]["fs"][-3:] == [
+        assert meta["version"] == 12 and meta["scalars"]["fs"][-3:] == [
             "momentum_x",
             "momentum_y",
             "momentum_z",

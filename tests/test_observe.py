@@ -332,10 +332,12 @@ def test_thermolog_tells_equal_particles_of_different_inertia_apart():
 
 #: SHA-256 of the thermo CSV of :func:`_smooth_mixture_csv`, taken before the rotational
 #: temperatures per species were added: a smooth run's table must stay bit for bit what it was
-#: (a deliberate change of the engine's trajectories or of the CSV format changes it too)
+#: (a deliberate change of the engine's trajectories or of the CSV format changes it too; the
+#: last one: the prediction after a crossing starts from its candidate, whose time differs
+#: from a fresh scan's by round-off)
 SMOOTH_THERMO_CSV_SHA256 = {
-    2: "822bcfdf347aa2fd64242c4623ad65fba16afdbbf528b974598e51b8a4ee2fb0",
-    3: "9d4d194119eae8fa39a427b91e77f7b5d1a015aa611d7e6fb8c27c431021c733",
+    2: "75a70ae0b89b99998a3a7b2bf08e82765118c701bd11c526c3f570252f98aec7",
+    3: "3a49a5f23131e3ee2197913946ff373c8bfaff249b7a2ff56f1e14d8f98e48ed",
 }
 
 

@@ -570,12 +570,19 @@ def equilibrium_ratio(dim, n, eta, cpp_relax, samples, seed=0):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_perfectly_rough_elastic_gas_reaches_equipartition(dim):
     n = 400
-    res = equilibrium_ratio(dim, n, 0.2 if dim == 2 else 0.1, 20, 200, seed=dim)
+    # four replicas: one run's block error (10 blocks) is itself uncertain, and over 18 seeds
+    # the runs' scatter was about 1.3 times the errors they report (0.0125 against 0.010)
+    runs = [
+        equilibrium_ratio(dim, n, 0.2 if dim == 2 else 0.1, 20, 200, seed=dim + 10 * k)
+        for k in range(4)
+    ]
+    mean = np.mean([r.mean for r in runs])
+    err = np.sqrt(np.sum([r.mean_err**2 for r in runs])) / len(runs)
     # equipartition over the degrees of freedom: the total momentum is fixed, so translation
     # has d (N − 1) of them, rotation f N, and T_tr = Σ m v²/(d N) falls short by (N − 1)/N
     expected = n / (n - 1)
-    assert abs(res.mean - expected) < 4 * res.mean_err
-    assert res.mean_err < 0.02
+    assert abs(mean - expected) < 4 * err
+    assert err < 0.01
     # and it started far from it: the spins relax within the first collisions
     assert equilibrium_ratio(dim, n, 0.2 if dim == 2 else 0.1, 0, 2, seed=dim).ratio[0] < 0.9
 

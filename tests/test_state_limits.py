@@ -91,10 +91,10 @@ def test_simulation_beyond_the_memory_is_refused_unless_allowed(monkeypatch):
 
 
 def test_the_estimate_covers_the_engine_table():
-    # 2D: about 185 B per particle of engine arrays (the table), plus the build's temporaries
+    # 2D: about 200 B per particle of engine arrays (the table), plus the build's temporaries
     n = 10**6
     per = validate.engine_bytes(n, 2, n) / n
-    assert 180 < per < 200
+    assert 190 < per < 215
     assert validate.simulation_bytes(n, 3, n) > validate.engine_bytes(n, 3, n)
     have = validate.available_memory()
     assert have is None or have[0] > 0

@@ -45,21 +45,23 @@ from .io.files import atomic_file
 from .state import State
 
 CHECKPOINT_FORMAT = "edmd-checkpoint"
-#: version 11: the total momentum the run keeps (the last three reals); version 10: the
-#: Lees–Edwards shear (``shear``: rate, work, collisional transfer); version 9:
+#: version 12: each particle's candidate collision (``cand``, the prediction after a crossing
+#: starts from it); version 11: the total momentum the run keeps (the last three reals);
+#: version 10: the Lees–Edwards shear (``shear``: rate, work, collisional transfer); version 9:
 #: the wall parameters have 4 columns (the sinusoidal wall's ε_w, A, ω, φ); the
 #: spins and the lowered roughness model; the Einstein–Helfand integrals (``flux``); version
 #: 8 added the gravity, version 7 the driving (``Drive``, the kick clocks), version 6 the walls
 #: and the random stream
-CHECKPOINT_VERSION = 11
+CHECKPOINT_VERSION = 12
 _INDEX = _L.INDEX
 _INDEX_ARRAYS = ("burst", "cellc", "head", "nxt", "prv", "evp", "hpos")
 #: older versions that load exactly (version 2 kept the queue's keys and particles apart;
 #: versions 2 and 3 kept all events in one heap, which loading turns into the calendar;
 #: version 4 had no names for the scalars, which were those of version 5; version 5 had no
 #: walls, version 6 no driving, version 7 no gravity, version 8 two wall parameters, no
-#: roughness and no transport integrals, version 9 no shear, version 10 no kept momentum)
-CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
+#: roughness and no transport integrals, version 9 no shear, version 10 no kept momentum,
+#: version 11 no candidate collisions)
+CHECKPOINT_READS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12)
 #: collisions per compiled call: small enough that Ctrl-C is answered within a fraction of a second
 CHUNK = 1 << 20
 
@@ -187,6 +189,15 @@ def _from_v10(data, meta) -> None:
         momentum = _kept_momentum(np.asarray(data["mass"], np.float64), velocities)
         data["fs"] = np.concatenate([fs, momentum])
         meta["scalars"] = {"fs": list(_E.REALS), "ist": list(_E.COUNTS)}
+
+
+def _from_v11(data) -> None:
+    """Turn a version-11 (or converted older) checkpoint into version 12: every particle's
+    candidate collision is unknown, so each one's next prediction scans all its neighbour
+    cells, as the older versions always did (the run goes on exactly)."""
+    if "cand" not in data:
+        n = np.asarray(data["P"]).shape[0]
+        data["cand"] = np.full((n, 2), _E.UNKNOWN)
 
 
 def _shear_rate(rate, dim, boundaries, gravity, driving, scheme) -> float:
@@ -1208,6 +1219,8 @@ class Simulation:
             _from_v9(data)
         if meta["version"] in (2, 3, 4, 5, 6, 7, 8, 9, 10):
             _from_v10(data, meta)
+        if meta["version"] in (2, 3, 4, 5, 6, 7, 8, 9, 10, 11):
+            _from_v11(data)
         try:
             n, dim = int(meta["n"]), int(meta["dim"])
         except (KeyError, TypeError, ValueError):

@@ -420,7 +420,8 @@ def test_engine_kernels_compile_without_reference_counting():
         sim._par,
         sim._grid,
         sim._nb,
-        Events(sim._ev.partner.copy(), sim._ev.stamp.copy(), sim._ev.kick_at),
+        Events(sim._ev.partner.copy(), sim._ev.stamp.copy(), sim._ev.kick_at, sim._ev.cand.copy()),
+        np.int64(-1),
     )
     counts = {}
     for name, opts in (("njit", {}), ("kernel", {"_nrt": False})):
@@ -534,3 +535,63 @@ def test_resort_changes_nothing_the_dynamics_sees(dim):
     # it did re-sort
     assert not np.array_equal(engine_arrays(plain)["order"], engine_arrays(sorted_)["order"])
     assert check_state(engine_arrays(sorted_), sorted_.n, dim) is None
+
+
+def test_prediction_after_a_crossing_starts_from_its_candidate(dim):
+    """After a cell crossing, a particle whose candidate collision from its last prediction is
+    still valid (the partner has not collided since) keeps it and scans only the cells it has
+    come next to; a stale candidate, or an event that was not a crossing, makes it scan all
+    3^d cells. A candidate planted with a particle far away shows which path ran."""
+    from edmd.engine.predict import predict
+    from edmd.engine.state import Events
+
+    sim = edmd.Simulation(small_state(dim, n=400, eta=0.05, seed=3), scheme="cells")
+    par, grid, nb, ev = sim._par, sim._grid, sim._nb, sim._ev
+    a = engine_arrays(sim)
+    cellc, ncell = a["cellc"], a["ncell"]
+    i = 0
+    gap = np.abs(cellc - cellc[i])
+    gap = np.minimum(gap, ncell - gap)
+    far = int(np.flatnonzero(gap.min(axis=1) >= 2)[0])  # no cell of its next to any of i's
+    planted = 1e-6  # engine time (every clock is 0 at the start)
+
+    def predicted(crossed, stamp):
+        events = Events(ev.partner.copy(), ev.stamp.copy(), ev.kick_at, ev.cand.copy())
+        events.cand[i] = (planted, far)
+        events.stamp[i] = stamp
+        t_next = predict(np.int64(i), 0.0, par, grid, nb, events, np.int64(crossed))
+        return t_next, int(events.partner[i])
+
+    stamp = int(a["ncoll"][far])
+    assert predicted(1, stamp) == (planted, far)  # kept: the layer holds nothing earlier
+    assert predicted(2 * dim - 2, stamp) == (planted, far)
+    for crossed, stale in ((1, stamp - 1), (-1, stamp)):
+        t_next, partner = predicted(crossed, stale)
+        assert partner != far and t_next > planted
+
+
+def test_version_11_checkpoints_continue_with_unknown_candidates(tmp_path):
+    """Format 11 had no candidate collisions: loading marks them unknown, so that each
+    particle's next prediction scans all its cells, and the run goes on with the collisions of
+    one that never stopped, pair for pair (over two collisions per particle, before chaos
+    amplifies the different round-off of the two event sequences)."""
+    from conftest import rewrite_checkpoint
+
+    st = small_state(2, n=300, eta=0.05, seed=2)
+    whole = edmd.Simulation(st, restitution=0.9, scheme="cells").run(collisions=600)
+    edmd.Simulation(st, restitution=0.9, scheme="cells").run(collisions=600).save(
+        tmp_path / "c.npz"
+    )
+
+    def as_v11(meta, data):
+        assert meta["version"] == 12
+        meta["version"] = 11
+        del data["cand"]
+
+    rewrite_checkpoint(tmp_path / "c.npz", tmp_path / "v11.npz", as_v11)
+    resumed = edmd.Simulation.load(tmp_path / "v11.npz")
+    assert np.all(engine_arrays(resumed)["cand"][:, 1] == E.UNKNOWN)
+    pairs_a, times_a = collision_sequence(whole, 600)
+    pairs_b, times_b = collision_sequence(resumed, 600)
+    assert pairs_a == pairs_b
+    np.testing.assert_allclose(times_a, times_b, rtol=1e-9, atol=1e-12)

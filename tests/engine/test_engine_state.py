@@ -25,7 +25,7 @@ def test_groups_cover_the_table_in_order():
     assert members[E.Walls] == ["wall_" + f for f in E.Walls._fields[:-2]]
     assert members[E.Drive] == ["kick_params", "kick_work", "kicks", "engine_of", "rng"]
     assert len(E.Drive._fields) == 5
-    assert len(members[E.Events]) == len(E.Events._fields) == 3
+    assert len(members[E.Events]) == len(E.Events._fields) == 4
     assert members[E.Calendar] == list(E.Calendar._fields)
     assert members[E.Model] == ["params", "roughness"]
     assert E.Model._fields == ("kind", "params", "roughness", "drive")

@@ -246,7 +246,7 @@ def test_version_9_checkpoints_load_as_unsheared(tmp_path):
     part.save(tmp_path / "c.npz")
 
     def as_v9(meta, data):
-        assert meta["version"] == 11
+        assert meta["version"] == 12
         meta["version"] = 9
         del meta["shear_rate"], data["shear"]
         drop_kept_momentum(meta, data)  # nor format 11's kept momentum

@@ -244,7 +244,7 @@ def test_version_8_checkpoints_still_load(tmp_path):
     part.save(tmp_path / "c.npz")
 
     def as_v8(meta, data):
-        assert meta["version"] == 11 and data["wall_params"].shape == (4, 4)
+        assert meta["version"] == 12 and data["wall_params"].shape == (4, 4)
         meta["version"] = 8
         data["wall_params"] = data["wall_params"][:, :2]
         del data["shear"]  # format 10's; a version-8 file has no shear

@@ -64,7 +64,7 @@ def test_valid_rescaled_and_dense_checkpoints_pass(tmp_path):
 # ---------------------------------------------------------------- corrupted checkpoints
 
 
-def _base(dim=2, n=64, seed=5):
+def _base(dim=2, n=64, seed=6):
     """A small run in mid-flight, as a dict of its checkpoint arrays (and its metadata)."""
     sim = edmd.Simulation(
         edmd.State.random(n=n, dim=dim, packing_fraction=0.3, seed=seed), restitution=0.9
@@ -183,6 +183,17 @@ def corruptions(a):
     add("evc", "huge", at("evc", b, 10**12))
     add("evc", "negative", at("evc", b, -5))
     add("evc", "swap", swap("evc", b, c), may_load=True)
+    add("cand", "huge", at("cand", (b, 1), 1e9))
+    add("cand", "negative", at("cand", (b, 1), -3.0))
+    add("cand", "fraction", at("cand", (b, 1), 0.5))
+    add("cand", "self", at("cand", (b, 1), float(b)))
+    add("cand", "nan", at("cand", (b, 0), np.nan))
+    add("cand", "swap", swap("cand", b, c), may_load=True)
+    # a particle waiting for a crossing that keeps a candidate: its stamp is the candidate's
+    kept = [i for i in range(n) if -2 * dim <= a["evp"][i] < 0 and a["cand"][i, 1] >= 0]
+    if kept:
+        x = kept[0]
+        add("evc", "candidate", at("evc", x, a["ncoll"][int(a["cand"][x, 1])] + 1))
     add("queue", "huge", at("queue", (QOFF, ID), 1e9))
     add("queue", "negative", at("queue", (0, 0), -1.0))
     add("queue", "nan", at("queue", (QOFF, KEY), np.nan))

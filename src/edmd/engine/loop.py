@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .cells import build_cells
-from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, dispatch, listed
+from .events import COLLAPSED, COLLIDED, OVERFLOW, REBUILD_CODE, RESORT, dispatch, listed
 from .geometry import advance, wrap_into_box, wrap_particle
 from .gravity import to_lab
 from .jit import kernel
@@ -53,7 +53,7 @@ def predict_all(t, par, grid, nb, ev, cal):
     """Predict every particle's event at engine time t and rebuild the calendar."""
     key = np.empty(par.P.shape[0])
     for i in range(par.P.shape[0]):
-        key[i] = predict(i, t, par, grid, nb, ev)
+        key[i] = predict(i, t, par, grid, nb, ev, -1)
     heap_build(cal, key)
 
 
@@ -98,6 +98,9 @@ def rebase(t, par, grid, cal, sc, ev):
     kick_at = ev.kick_at
     for i in range(kick_at.shape[0]):
         kick_at[i] -= t
+    cand = ev.cand
+    for i in range(cand.shape[0]):
+        cand[i, 0] -= t
     sc.fs[BASE] = sc.fs[TRUE_NOW]
     sc.fs[T_NOW] = 0.0
     sc.ist[REBASES] += 1
@@ -300,6 +303,9 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
         # steps, so that it keeps ahead of a bucket with more members than events
         prefetch_refill(2, cal)
         advance(i, te, P, dim)
+        # the cell wall i crosses (-1: another kind of event), for its re-prediction
+        code = evp[i]
+        crossed = -1 - code if REBUILD_CODE < code < 0 else -1
         # the particles to re-predict: i, then `second` if >= 0
         second, report = dispatch(i, te, par, grid, nb, ev, sc, model, lim)
         if report == OVERFLOW:
@@ -330,12 +336,13 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
         # compiled once (four copies doubled the first run's compile time).
         a = i
         while True:
-            t_next = predict(a, te, par, grid, nb, ev)
+            t_next = predict(a, te, par, grid, nb, ev, crossed)
             heap_update(a, t_next, cal)
             if second < 0:
                 break
             a = second
             second = -1
+            crossed = -1
         if report == COLLAPSED:
             return STOP_COLLAPSE
         if report == RESORT:

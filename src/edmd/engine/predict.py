@@ -16,7 +16,7 @@ from .layout import D, T, V, X
 from .neighbours import predict_listed
 from .prefetch import prefetch
 from .shear import COLUMNS, first_column, image_velocity, in_boundary_row, offset_at, recheck_time
-from .state import set_event
+from .state import set_event, set_event_candidate
 from .walls import sine_walls_time, wall_time, walled
 
 INF = np.inf
@@ -224,8 +224,85 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
     return best, partner
 
 
+@kernel(inline="always")
+def _visit_layer(scan, crossed, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partner):
+    """:func:`_visit_cells` for the 3^(d−1) cells that particle i has just come next to by
+    crossing wall ``crossed`` of its old cell: the layer of its new neighbourhood one cell
+    further along the crossing's axis (the other cells were next to its old cell too)."""
+    cellc = grid.cellc
+    head = grid.head
+    nxt = grid.nxt
+    period = grid.period
+    ncell = grid.ncell
+    k = crossed // 2
+    step = 2 * (crossed % 2) - 1
+    if ncell.shape[0] == 2:
+        for q in range(3):
+            ox = step if k == 0 else q - 1
+            oy = q - 1 if k == 0 else step
+            cy, sy = _periodic(cellc[i, 1] + oy, ncell[1], period[1])
+            cx, sx = _periodic(cellc[i, 0] + ox, ncell[0], period[0])
+            h = head[cx + ncell[0] * cy]
+            if scan:
+                best, partner = _scan_cell(
+                    h, i, t, P, nxt, xi - sx, yi - sy, 0.0, vxi, vyi, 0.0, di, 2, best, partner
+                )
+            else:
+                prefetch(P, h if h >= 0 else i)
+    else:
+        for q in range(9):
+            a = q % 3 - 1
+            b = q // 3 - 1
+            ox = step if k == 0 else a
+            oy = step if k == 1 else (a if k == 0 else b)
+            oz = step if k == 2 else b
+            cz, sz = _periodic(cellc[i, 2] + oz, ncell[2], period[2])
+            cy, sy = _periodic(cellc[i, 1] + oy, ncell[1], period[1])
+            cx, sx = _periodic(cellc[i, 0] + ox, ncell[0], period[0])
+            h = head[cx + ncell[0] * (cy + ncell[1] * cz)]
+            if scan:
+                best, partner = _scan_cell(
+                    h,
+                    i,
+                    t,
+                    P,
+                    nxt,
+                    xi - sx,
+                    yi - sy,
+                    zi - sz,
+                    vxi,
+                    vyi,
+                    vzi,
+                    di,
+                    3,
+                    best,
+                    partner,
+                )
+            else:
+                prefetch(P, h if h >= 0 else i)
+    return best, partner
+
+
+@kernel(inline="always")
+def _layer_of(i, crossed, particles, grid, events):
+    """The wall ``crossed`` if the prediction of particle i after that crossing may scan only
+    the new layer of cells (:func:`_visit_layer`), else −1: its candidate collision from the
+    last prediction (``events.cand``) must be known and still valid (the partner has not
+    collided since; none at all is valid too). Pairs with any particle that changed since are
+    then predicted by that particle, and those with the unchanged ones met no earlier than the
+    candidate. Only in the periodic cell scheme without a field or shear."""
+    if crossed < 0 or grid.g_norm > 0.0 or grid.jump != 0.0:
+        return -1
+    p = int(events.cand[i, 1])
+    if p == -1:
+        return crossed
+    if p >= 0 and particles.ncoll[p] == events.stamp[i]:
+        return crossed
+    return -1
+
+
 @kernel(inline="always", error_model="numpy")
-def predict(i, t, particles, grid, nb, events):
+def predict(i, t, particles, grid, nb, events, crossed):
     """The time of the earliest event of particle i after time t (a collision, a cell crossing,
     a hit of a box wall, a re-check of a moving wall, a random kick, or in the neighbour scheme
     a list rebuild); its partner code and the partner's collision counter go to
@@ -244,6 +321,11 @@ def predict(i, t, particles, grid, nb, events):
     wrong guess stops it from running ahead to the loads of the cells after it, so that their
     cache misses would queue one behind the other. The first visit only asks for every cell's
     first member, so that those misses overlap (+23–35 % at N = 10⁵, benchmarks/RESULTS.md).
+
+    After a crossing of cell wall ``crossed`` (−1: none) the collision part may start from the
+    candidate of the last prediction and scan only the new layer of cells
+    (:func:`_layer_of`, :func:`_visit_layer`); the earliest collision is kept whenever the
+    event is not one (:func:`~edmd.engine.state.set_event_candidate`).
 
     One function, not a dispatcher around an inlined cell prediction: Numba copies an inlined
     callee's IR block by block with its whole scope, so each level of inlining a large body
@@ -264,7 +346,11 @@ def predict(i, t, particles, grid, nb, events):
     vyi = P[i, V + 1]
     vzi = P[i, V + 2] if three else 0.0
     di = P[i, D]
-    _visit_cells(False, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, 0.0, 0)
+    layer = _layer_of(i, crossed, particles, grid, events)
+    if layer >= 0:
+        _visit_layer(False, layer, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, 0.0, 0)
+    else:
+        _visit_cells(False, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, 0.0, 0)
     if grid.g_norm > 0.0:
         best, wall = crossing_time_falling(P, grid.cellc, i, grid.cellw, grid.skin, grid.gravity, t)
     else:
@@ -289,8 +375,31 @@ def predict(i, t, particles, grid, nb, events):
         if tk < best:
             best = max(tk, 0.0)
             partner = KICK_CODE
-    best, partner = _visit_cells(True, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partner)
-    set_event(i, partner, particles, events)
+    if layer >= 0:
+        first = int(events.cand[i, 1])
+        tc, candidate = _visit_layer(
+            True,
+            layer,
+            i,
+            t,
+            P,
+            grid,
+            xi,
+            yi,
+            zi,
+            vxi,
+            vyi,
+            vzi,
+            di,
+            max(events.cand[i, 0] - t, 0.0),
+            first,
+        )
+    else:
+        tc, candidate = _visit_cells(True, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, INF, -1)
+    if tc < best:
+        best = tc
+        partner = candidate
+    set_event_candidate(i, t, partner, tc, candidate, particles, events)
     return t + best
 
 

@@ -77,6 +77,10 @@ T_NOW, BASE, SCALE, TRUE_NOW, VIRIAL, DISSIPATED, ENERGY, MASS, DMIN, MOMENTUM =
 )
 
 
+#: the partner of an unknown candidate collision (``Events.cand``): the next prediction scans
+#: every neighbour cell
+UNKNOWN = -2.0
+
 #: parameters per wall (``engine/wall_kinds.py``)
 WALL_PARAMS = N_WALL_PARAMS
 
@@ -150,6 +154,9 @@ class Events(NamedTuple):
     stamp: np.ndarray  # (N,) int64 the partner's ncoll when predicted (stale if changed)
     kick_at: np.ndarray  # (N,) float64 engine time of each particle's next random kick
     # (edmd.engine.drive); no rows when the gas is not driven
+    cand: np.ndarray  # (N, 2) float64 the earliest collision a particle whose event is not a
+    # collision found when it was predicted: its engine time and partner (−1: none; −2:
+    # unknown), the partner's stamp in ``stamp`` (edmd.engine.predict, the crossing's layer)
 
 
 class Calendar(NamedTuple):
@@ -249,6 +256,7 @@ FIELDS = (
     Field("evp", Events, INDEX, ("n",)),
     Field("evc", Events, np.int64, ("n",)),
     Field("kick_at", Events, np.float64, ("driven",), fill=np.inf),
+    Field("cand", Events, np.float64, ("n", 2), fill=UNKNOWN, aligned=True),
     Field("queue", Calendar, np.float64, ("slots", 2), aligned=True),
     Field("hpos", Calendar, INDEX, ("n", 3)),
     Field("qkey", Calendar, np.float64, ("n",)),
@@ -421,3 +429,17 @@ def set_event(i, partner, particles, events):
         events.stamp[i] = particles.ncoll[partner]
     else:
         events.stamp[i] = -1
+
+
+@kernel(inline="always")
+def set_event_candidate(i, t, partner, tc, candidate, particles, events):
+    """:func:`set_event`, keeping, when the event is not a collision, the earliest collision
+    found (partner ``candidate`` at engine time t + tc; −1: none) in ``events.cand`` with its
+    partner's stamp, so that the prediction after a cell crossing can start from it."""
+    events.partner[i] = partner
+    if partner >= 0:
+        events.stamp[i] = particles.ncoll[partner]
+        return
+    events.cand[i, 0] = t + tc
+    events.cand[i, 1] = candidate
+    events.stamp[i] = particles.ncoll[candidate] if candidate >= 0 else -1

@@ -36,6 +36,7 @@ _ROWS = (
     "evp",
     "evc",
     "kick_at",
+    "cand",
     "hpos",
     "qkey",
 )
@@ -83,6 +84,9 @@ def resort(arrays: dict) -> None:
     for name in ("head", "nxt", "prv", "qhead", "engine_of"):
         _rename(arrays[name], inv)
     _rename(arrays["hpos"][:, 1:], inv)
+    cand = arrays["cand"][:, 1]
+    known = cand >= 0
+    cand[known] = inv[cand[known].astype(np.int64)]
     nbr, count = arrays["nbr"], arrays["count"]
     if nbr.shape[0] == n and nbr.shape[1] > 0:
         used = np.arange(nbr.shape[1])[None, :] < count[:, None]

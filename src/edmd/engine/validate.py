@@ -23,7 +23,9 @@ The invariants, by group (see the modules named):
   permutation.
 * Events (:mod:`~edmd.engine.predict`): a partner is another particle, a wall code −1 − w with
   w < 2 d, or NO_EVENT (whose time must be infinite: the loop never processes it); stamps >= −1
-  and never above the partner's collision count.
+  and never above the partner's collision count; candidate collisions (``cand``) with another
+  particle, none or unknown, at a time that is not NaN, their stamps (of the events that are
+  not collisions) never above the candidate partner's count.
 * Calendar (:mod:`~edmd.engine.queue`): a header with heap size m in [0, N], finite origin,
   positive width and cursor in range; heap rows 0..m−1 a heap (by time) of distinct particles
   with ``hpos[:, 0]`` its inverse; every other particle once in the list of the bucket
@@ -420,6 +422,36 @@ def _events(a, n, dim):
         return (
             f"array 'evc'[{i}] = {evc[i]} is above the collision count "
             f"{a['ncoll'][evp[i]]} of its partner {evp[i]}"
+        )
+    return _candidates(a, n)
+
+
+def _candidates(a, n):
+    """The candidate collisions (``cand``): a partner that is another particle, none (−1) or
+    unknown (−2), at a time that is not NaN; where the event is not a collision, the stamp is
+    the candidate partner's and never above its collision count."""
+    cand, evp, evc = a["cand"], a["evp"], a["evc"]
+    partner = cand[:, 1]
+    ok = ((partner >= -2) & (partner < n) & (partner == np.floor(partner))) & (
+        partner != np.arange(n)
+    )
+    if not ok.all():
+        i = _at(~ok)
+        return (
+            f"array 'cand'[{i}, 1] = {partner[i]} is neither another particle (0..{n - 1}), "
+            "none (-1) nor unknown (-2)"
+        )
+    if np.isnan(cand[:, 0]).any():
+        i = _at(np.isnan(cand[:, 0]))
+        return f"array 'cand'[{i}, 0] is NaN (a candidate collision's time)"
+    kept = np.flatnonzero((evp < 0) & (partner >= 0))
+    owner = partner[kept].astype(np.int64)
+    ahead = evc[kept] > a["ncoll"][owner]
+    if ahead.any():
+        i = int(kept[_at(ahead)])
+        return (
+            f"array 'evc'[{i}] = {evc[i]} is above the collision count "
+            f"{a['ncoll'][int(partner[i])]} of its candidate partner {int(partner[i])}"
         )
     return None
 
