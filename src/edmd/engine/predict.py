@@ -228,7 +228,11 @@ def _visit_cells(scan, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partn
 def _visit_layer(scan, crossed, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, best, partner):
     """:func:`_visit_cells` for the 3^(d−1) cells that particle i has just come next to by
     crossing wall ``crossed`` of its old cell: the layer of its new neighbourhood one cell
-    further along the crossing's axis (the other cells were next to its old cell too)."""
+    further along the crossing's axis (the other cells were next to its old cell too).
+
+    Written apart from :func:`_visit_cells` on purpose: one function for both, with the fixed
+    axis an argument that is constant at the full scans, ran the same events 4–7 % slower
+    (benchmarks/RESULTS.md)."""
     cellc = grid.cellc
     head = grid.head
     nxt = grid.nxt
