@@ -127,6 +127,12 @@ def kind_of(code):
 
 
 @kernel(inline="always")
+def crossed_wall(code):
+    """The cell wall w whose crossing the event code stands for, −1 if it is another kind."""
+    return -1 - code if kind_of(code) == CROSSING else -1
+
+
+@kernel(inline="always")
 def on_collision(i, p, te, par, grid, ev, sc, model, lim):
     """The event "i collides with p" at engine time te: applied unless stale (p collided since
     the prediction) or, by round-off, the pair is no longer approaching. Returns (second,

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .cells import build_cells
-from .events import COLLAPSED, COLLIDED, OVERFLOW, REBUILD_CODE, RESORT, dispatch, listed
+from .events import COLLAPSED, COLLIDED, OVERFLOW, RESORT, crossed_wall, dispatch, listed
 from .geometry import advance, wrap_into_box, wrap_particle
 from .gravity import to_lab
 from .jit import kernel
@@ -304,8 +304,7 @@ def run_loop(par, grid, nb, ev, cal, sc, model, lim):
         prefetch_refill(2, cal)
         advance(i, te, P, dim)
         # the cell wall i crosses (-1: another kind of event), for its re-prediction
-        code = evp[i]
-        crossed = -1 - code if REBUILD_CODE < code < 0 else -1
+        crossed = crossed_wall(evp[i])
         # the particles to re-predict: i, then `second` if >= 0
         second, report = dispatch(i, te, par, grid, nb, ev, sc, model, lim)
         if report == OVERFLOW:

@@ -380,7 +380,6 @@ def predict(i, t, particles, grid, nb, events, crossed):
             best = max(tk, 0.0)
             partner = KICK_CODE
     if layer >= 0:
-        first = int(events.cand[i, 1])
         tc, candidate = _visit_layer(
             True,
             layer,
@@ -396,7 +395,7 @@ def predict(i, t, particles, grid, nb, events, crossed):
             vzi,
             di,
             max(events.cand[i, 0] - t, 0.0),
-            first,
+            int(events.cand[i, 1]),
         )
     else:
         tc, candidate = _visit_cells(True, i, t, P, grid, xi, yi, zi, vxi, vyi, vzi, di, INF, -1)

@@ -436,9 +436,8 @@ def set_event_candidate(i, t, partner, tc, candidate, particles, events):
     """:func:`set_event`, keeping, when the event is not a collision, the earliest collision
     found (partner ``candidate`` at engine time t + tc; −1: none) in ``events.cand`` with its
     partner's stamp, so that the prediction after a cell crossing can start from it."""
-    events.partner[i] = partner
+    set_event(i, partner, particles, events)
     if partner >= 0:
-        events.stamp[i] = particles.ncoll[partner]
         return
     events.cand[i, 0] = t + tc
     events.cand[i, 1] = candidate
