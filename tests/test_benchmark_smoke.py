@@ -57,9 +57,12 @@ def test_throughput_headline_case_runs(tmp_path):
 COMPARE = SCRIPT.parent / "compare.py"
 
 
+@pytest.mark.slow
 def test_compare_runs_one_version_against_itself(tmp_path):
     """The A/B tool end to end on the working tree against itself (one private copy, compiled
-    once); it prints both rates and their ratio."""
+    once); it prints both rates and their ratio. Slow: the copy compiles the whole engine
+    under its own module name, two minutes of a CI worker (the default run keeps the export
+    test below, which is what differs between versions)."""
     p = subprocess.run(
         [
             sys.executable,
