@@ -445,36 +445,12 @@ def thermalization_time(
     _check_hold(hold)
     inside = np.abs(criteria.a2 - criteria.a2_equilibrium) < hw
     c, t = criteria.collisions_per_particle, criteria.times
-    idx, leaves = _first_held(inside, c, hold)
-    if idx < 0:
-        return ThermalizationTime(
-            False,
-            -1,
-            math.nan,
-            math.nan,
-            math.nan,
-            hold,
-            0.0,
-            False,
-            float(band),
-            float(hw),
-            criteria.a2_equilibrium,
-            criteria,
-        )
-    res = float(c[idx] - c[idx - 1]) if idx > 0 else 0.0
     return ThermalizationTime(
-        True,
-        idx,
-        float(c[idx]),
-        float(t[idx]),
-        res,
-        hold,
-        float(c[-1] - c[idx]),
-        leaves,
-        float(band),
-        float(hw),
-        criteria.a2_equilibrium,
-        criteria,
+        **_held_instant(inside, c, t, hold),
+        band=float(band),
+        half_width=float(hw),
+        a2_equilibrium=criteria.a2_equilibrium,
+        criteria=criteria,
     )
 
 
@@ -497,6 +473,35 @@ def _first_held(inside: np.ndarray, c: np.ndarray, hold: float | None):
         return -1, False
     idx = int(good[0])
     return idx, bool(cum_out[s] - cum_out[end[idx]] > 0)
+
+
+def _held_instant(inside: np.ndarray, c: np.ndarray, t: np.ndarray, hold: float | None) -> dict:
+    """The fields that :class:`ThermalizationTime` and :class:`Chi2ThermalizationTime` share:
+    the first instant of :func:`_first_held` (found, index, its c and t, the resolution), the
+    hold, how long the record goes on after it and whether the criterion fails again later.
+    Nothing found: index −1, NaN times and resolution, 0 stayed_for."""
+    idx, leaves = _first_held(inside, c, hold)
+    if idx < 0:
+        return dict(
+            found=False,
+            index=-1,
+            collisions_per_particle=math.nan,
+            time=math.nan,
+            resolution=math.nan,
+            hold=hold,
+            stayed_for=0.0,
+            leaves_later=False,
+        )
+    return dict(
+        found=True,
+        index=idx,
+        collisions_per_particle=float(c[idx]),
+        time=float(t[idx]),
+        resolution=float(c[idx] - c[idx - 1]) if idx > 0 else 0.0,
+        hold=hold,
+        stayed_for=float(c[-1] - c[idx]),
+        leaves_later=leaves,
+    )
 
 
 def _check_hold(hold):
@@ -607,36 +612,12 @@ def chi2_thermalization_time(
         if nus.size:
             nu = int(np.median(nus))
             red_max = float(stats.chi2.isf(p_min, nu) / nu)
-    idx, leaves = _first_held(inside, c, hold)
-    if idx < 0:
-        return Chi2ThermalizationTime(
-            False,
-            -1,
-            math.nan,
-            math.nan,
-            math.nan,
-            float(p_min),
-            red_max,
-            hold,
-            0.0,
-            False,
-            criteria.n,
-            criteria,
-        )
-    res = float(c[idx] - c[idx - 1]) if idx > 0 else 0.0
     return Chi2ThermalizationTime(
-        True,
-        idx,
-        float(c[idx]),
-        float(t[idx]),
-        res,
-        float(p_min),
-        red_max,
-        hold,
-        float(c[-1] - c[idx]),
-        leaves,
-        criteria.n,
-        criteria,
+        **_held_instant(inside, c, t, hold),
+        p_min=float(p_min),
+        reduced_chi2_max=red_max,
+        n=criteria.n,
+        criteria=criteria,
     )
 
 
