@@ -9,12 +9,16 @@ dynamics sees: every per-particle row moves with its particle, every stored part
 are, and no event is predicted again. (Lists keep their members' order by name only, so a tie
 between two exactly equal event times may be broken the other way.)
 
-Plain NumPy, called between chunks at fixed collision counts (the loop stops for it), so that
-its cost, O(N log N), is paid once per many collisions.
+Called between chunks at fixed collision counts (the loop stops for it), so that its cost,
+O(N log N), is paid once per many collisions. The keys and the moves of the rows are small
+kernels: NumPy's fancy indexing copies a row of a 2-D array at a time and loops over the bits
+of the key once per array pass, and so took 0.37 s per re-sort of 10⁶ disks (two in five
+collisions per particle at that size, benchmarks/RESULTS.md).
 """
 
 import numpy as np
 
+from .jit import kernel
 from .queue import CURSOR_CELL, ID, QOFF
 
 #: rows are particles (they move with their particle)
@@ -42,16 +46,53 @@ _ROWS = (
 )
 
 
-def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:
-    """The Morton (Z-order) key of integer cell coordinates ``cells`` (N, d)."""
-    cells = np.asarray(cells, np.int64)
-    key = np.zeros(cells.shape[0], np.int64)
+@kernel()
+def _interleave_bits(cells, bits, key):
+    """key[i]: the bits of cells[i, 0 … d−1] interleaved, bit b of axis k at b d + k."""
     dim = cells.shape[1]
+    for i in range(cells.shape[0]):
+        z = 0
+        for b in range(bits):
+            for k in range(dim):
+                z |= ((np.int64(cells[i, k]) >> b) & 1) << (b * dim + k)
+        key[i] = z
+
+
+@kernel()
+def _gather(a, perm, out):
+    """out[i] = a[perm[i]] for a 1-D array."""
+    for i in range(perm.shape[0]):
+        out[i] = a[perm[i]]
+
+
+@kernel()
+def _gather_rows(a, perm, out):
+    """out[i, :] = a[perm[i], :] for a 2-D array."""
+    for i in range(perm.shape[0]):
+        p = perm[i]
+        for k in range(a.shape[1]):
+            out[i, k] = a[p, k]
+
+
+def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:
+    """The Morton (Z-order) key of non-negative integer cell coordinates ``cells`` (N, d)."""
+    cells = np.ascontiguousarray(cells)
+    if cells.dtype.kind != "i":
+        cells = cells.astype(np.int64)
+    key = np.empty(cells.shape[0], np.int64)
     bits = int(np.ceil(np.log2(max(int(np.max(ncell)), 2))))
-    for b in range(bits):
-        for k in range(dim):
-            key |= ((cells[:, k] >> b) & 1) << (b * dim + k)
+    _interleave_bits(cells, bits, key)
     return key
+
+
+def _permute_rows(a: np.ndarray, perm: np.ndarray) -> None:
+    """a[...] = a[perm], in place of a's memory (its alignment stays)."""
+    out = np.empty_like(a)
+    if a.ndim == 1:
+        _gather(a, perm, out)
+    else:
+        _gather_rows(a, perm, out)
+    a[...] = out
 
 
 def spatial_order(positions, cellw, ncell) -> np.ndarray:
@@ -60,10 +101,14 @@ def spatial_order(positions, cellw, ncell) -> np.ndarray:
     return np.argsort(morton_key(np.maximum(cells, 0), ncell), kind="stable")
 
 
-def _rename(a: np.ndarray, inv: np.ndarray) -> None:
-    """Replace, in place, every particle index (entries >= 0) of ``a`` by its new name."""
-    mask = a >= 0
-    a[mask] = inv[a[mask]]
+@kernel()
+def _rename(a, inv):
+    """Replace, in place, every particle index (entry >= 0) of the 1-D array ``a`` by its new
+    name ``inv[a[i]]`` (``a`` may hold them as floats, as the candidates' column does)."""
+    for i in range(a.shape[0]):
+        j = a[i]
+        if j >= 0:
+            a[i] = inv[int(j)]
 
 
 def resort(arrays: dict) -> None:
@@ -78,15 +123,15 @@ def resort(arrays: dict) -> None:
     for name in _ROWS:
         a = arrays[name]
         if a.shape[0] == n:  # the neighbour arrays have no rows in the cell scheme
-            a[...] = a[perm]
+            _permute_rows(a, perm)
     # the particle indices stored in the arrays
     _rename(arrays["evp"], inv)
     for name in ("head", "nxt", "prv", "qhead", "engine_of"):
         _rename(arrays[name], inv)
-    _rename(arrays["hpos"][:, 1:], inv)
-    cand = arrays["cand"][:, 1]
-    known = cand >= 0
-    cand[known] = inv[cand[known].astype(np.int64)]
+    hpos = arrays["hpos"]
+    _rename(hpos[:, 1], inv)
+    _rename(hpos[:, 2], inv)
+    _rename(arrays["cand"][:, 1], inv)
     nbr, count = arrays["nbr"], arrays["count"]
     if nbr.shape[0] == n and nbr.shape[1] > 0:
         used = np.arange(nbr.shape[1])[None, :] < count[:, None]
