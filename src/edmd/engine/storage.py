@@ -10,10 +10,10 @@ are, and no event is predicted again. (Lists keep their members' order by name o
 between two exactly equal event times may be broken the other way.)
 
 Called between chunks at fixed collision counts (the loop stops for it), so that its cost,
-O(N log N), is paid once per many collisions. The keys and the moves of the rows are small
-kernels: NumPy's fancy indexing copies a row of a 2-D array at a time and loops over the bits
-of the key once per array pass, and so took 0.37 s per re-sort of 10⁶ disks (two in five
-collisions per particle at that size, benchmarks/RESULTS.md).
+O(N log N), is paid once per many collisions. The keys, the moves of the rows and the renames
+are small kernels: with NumPy (fancy indexing copies a 2-D array's rows one at a time, and the
+key took a pass over whole arrays per bit) a re-sort of 10⁶ disks took 0.57 s, with them
+0.22 s, and at that size one comes every 5 collisions per particle (benchmarks/RESULTS.md).
 """
 
 import numpy as np
