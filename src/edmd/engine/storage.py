@@ -54,20 +54,13 @@ def _interleave_bits(cells, bits, key):
         z = 0
         for b in range(bits):
             for k in range(dim):
-                z |= ((np.int64(cells[i, k]) >> b) & 1) << (b * dim + k)
+                z |= ((cells[i, k] >> b) & 1) << (b * dim + k)
         key[i] = z
 
 
 @kernel()
-def _gather(a, perm, out):
-    """out[i] = a[perm[i]] for a 1-D array."""
-    for i in range(perm.shape[0]):
-        out[i] = a[perm[i]]
-
-
-@kernel()
 def _gather_rows(a, perm, out):
-    """out[i, :] = a[perm[i], :] for a 2-D array."""
+    """out[i, :] = a[perm[i], :] for 2-D arrays (1-D ones come as one column)."""
     for i in range(perm.shape[0]):
         p = perm[i]
         for k in range(a.shape[1]):
@@ -76,9 +69,7 @@ def _gather_rows(a, perm, out):
 
 def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:
     """The Morton (Z-order) key of non-negative integer cell coordinates ``cells`` (N, d)."""
-    cells = np.ascontiguousarray(cells)
-    if cells.dtype.kind != "i":
-        cells = cells.astype(np.int64)
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
     key = np.empty(cells.shape[0], np.int64)
     bits = int(np.ceil(np.log2(max(int(np.max(ncell)), 2))))
     _interleave_bits(cells, bits, key)
@@ -86,13 +77,13 @@ def morton_key(cells: np.ndarray, ncell: np.ndarray) -> np.ndarray:
 
 
 def _permute_rows(a: np.ndarray, perm: np.ndarray) -> None:
-    """a[...] = a[perm], in place of a's memory (its alignment stays)."""
-    out = np.empty_like(a)
-    if a.ndim == 1:
-        _gather(a, perm, out)
-    else:
-        _gather_rows(a, perm, out)
-    a[...] = out
+    """a[...] = a[perm], in place of a's memory (its alignment stays); ``a`` is contiguous,
+    as every engine array is (a reshaped copy would take the new order instead of ``a``)."""
+    assert a.flags.c_contiguous
+    rows = a.reshape(a.shape[0], -1)
+    out = np.empty_like(rows)
+    _gather_rows(rows, perm, out)
+    rows[...] = out
 
 
 def spatial_order(positions, cellw, ncell) -> np.ndarray:
@@ -137,9 +128,7 @@ def resort(arrays: dict) -> None:
         used = np.arange(nbr.shape[1])[None, :] < count[:, None]
         nbr[used] = inv[nbr[used]]
     queue = arrays["queue"]
-    m = int(queue[0, 0])
-    heap_ids = queue[QOFF : QOFF + m, ID].astype(np.int64)
-    queue[QOFF : QOFF + m, ID] = inv[heap_ids]
+    _rename(queue[QOFF : QOFF + int(queue[0, 0]), ID], inv)
     cursor = int(queue[CURSOR_CELL])
     if 0 <= cursor < n:
         queue[CURSOR_CELL] = inv[cursor]
